@@ -1,0 +1,5 @@
+"""`python -m glovesim` is the `glovesim` command."""
+
+from glovesim.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,335 @@
+"""A calibration: an estimator fitted for one person, saved and loaded as versioned JSON.
+
+The file holds the method name, the settings, the patterns, the joints it estimates, the sensor
+range seen, and the estimator's fitted parameters. Floats are written with `repr`, the shortest
+text that reads back to the same double, so a calibration round-trips bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from glovesim.atomic import atomic_write
+from glovesim.data import Recording, normalised_time, read_recording, write_recording
+from glovesim.errors import CalibrationError, DataFormatError
+from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
+from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "CalibrationSummary",
+    "EstimateReport",
+    "align_by_normalised_time",
+    "calibrate_from_files",
+    "estimate_file",
+    "estimate_recording",
+    "fit_estimator",
+    "load_calibration",
+    "parse_dip_ratio",
+    "save_calibration",
+]
+
+FORMAT_NAME = "glovesim-calibration"
+FORMAT_VERSION = 1
+
+
+def parse_dip_ratio(text: str | float) -> float | str:
+    """'fit' or a number for k in j1 = k * j2."""
+    if isinstance(text, int | float):
+        value = float(text)
+    elif text.strip().lower() == "fit":
+        return "fit"
+    else:
+        try:
+            value = float(text)
+        except ValueError:
+            raise CalibrationError(f"--dip-ratio must be 'fit' or a number, not {text!r}") from None
+    if not math.isfinite(value) or not 0.0 <= value <= 2.0:
+        raise CalibrationError(f"--dip-ratio must lie between 0 and 2, not {value}")
+    return value
+
+
+def fit_estimator(
+    calibration_set: Recording,
+    method: str = "paper",
+    settings: FitSettings | None = None,
+    patterns: list[str] | None = None,
+) -> Estimator:
+    """Fit the named estimator on a calibration set (trials with sensors, angles, patterns)."""
+    settings = settings or FitSettings()
+    estimator_class = get_estimator(method)
+    source = calibration_set.source or "<calibration set>"
+    if calibration_set.sensors is None:
+        raise CalibrationError(f"{source}: a calibration set needs the sensor columns")
+    if not calibration_set.angle_names:
+        raise CalibrationError(f"{source}: a calibration set needs reference angle columns")
+    found = calibration_set.patterns()
+    if patterns is not None:
+        missing = [p for p in patterns if p not in found]
+        if missing:
+            raise CalibrationError(
+                f"{source}: pattern(s) {', '.join(missing)} have no trials "
+                f"(the file has: {', '.join(found) or 'none'})"
+            )
+        calibration_set = calibration_set.select(np.isin(calibration_set.pattern, patterns))
+    unlabelled = [tr.name for tr in calibration_set.trials() if not tr.pattern]
+    if unlabelled:
+        raise CalibrationError(
+            f"{source}: trial '{unlabelled[0]}' has an empty pattern; every calibration trial "
+            "must name the pattern it performs"
+        )
+    if not calibration_set.patterns():
+        raise CalibrationError(f"{source}: no patterns to calibrate on")
+    return estimator_class.fit(calibration_set, settings)
+
+
+def align_by_normalised_time(sensors: Recording, angles: Recording) -> Recording:
+    """Pair sensor trials with reference-angle trials recorded separately, as the paper did.
+
+    Per pattern, the k-th sensor trial is paired with the k-th angle trial (file order; the
+    shorter list sets the count) and the angles are interpolated onto the sensor trial's
+    normalised time (0 = open, 1 = closed)."""
+    if sensors.sensors is None:
+        raise CalibrationError(f"{sensors.source}: the sensor recording has no sensor columns")
+    if not angles.angle_names:
+        raise CalibrationError(f"{angles.source}: the reference recording has no angle columns")
+    angle_trials: dict[str, list] = {}
+    for trial in angles.trials():
+        angle_trials.setdefault(trial.pattern, []).append(trial)
+    used: dict[str, int] = {}
+    pieces = []
+    for trial in sensors.trials():
+        candidates = angle_trials.get(trial.pattern, [])
+        k = used.get(trial.pattern, 0)
+        if k >= len(candidates):
+            continue
+        used[trial.pattern] = k + 1
+        reference = candidates[k]
+        tau = normalised_time(sensors.t[trial.rows])
+        tau_ref = normalised_time(angles.t[reference.rows])
+        piece = sensors.select(trial.rows)
+        piece.angles = {
+            name: np.interp(tau, tau_ref, angles.angles[name][reference.rows])
+            for name in angles.angle_names
+        }
+        pieces.append(piece)
+    missing = [p for p in sensors.patterns() if not angle_trials.get(p)]
+    if missing:
+        raise CalibrationError(
+            f"{angles.source}: no reference trials for pattern(s) {', '.join(missing)}"
+        )
+    aligned = Recording.concatenate(pieces)
+    aligned.source = sensors.source
+    return aligned
+
+
+# --- the file ---------------------------------------------------------------------------------
+
+
+def save_calibration(estimator: Estimator, path: str | Path) -> None:
+    """Write a calibration file atomically."""
+    payload = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "method": estimator.name,
+        "settings": estimator.settings.to_dict(),
+        "patterns": list(estimator.patterns),
+        "joint_names": list(estimator.joint_names),
+        "sensor_range": estimator.sensor_range.to_dict(),
+        "parameters": estimator.parameters(),
+    }
+    text = json.dumps(payload, indent=1, allow_nan=False)
+    with atomic_write(path) as handle:
+        handle.write(text + "\n")
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed")
+
+
+def load_calibration(path: str | Path) -> Estimator:
+    """Read and validate a calibration file; any defect raises a DataFormatError naming it."""
+    path = str(path)
+    try:
+        with open(path, encoding="utf-8") as handle:
+            payload = json.load(handle, parse_constant=_reject_constant)
+    except FileNotFoundError:
+        raise DataFormatError(path, "no such calibration file") from None
+    except IsADirectoryError:
+        raise DataFormatError(path, "is a directory, not a calibration file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise DataFormatError(path, f"not a JSON calibration file ({error})") from None
+    except ValueError as error:
+        raise DataFormatError(path, f"invalid number in calibration: {error}") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT_NAME:
+        raise DataFormatError(path, f"not a glovesim calibration (no \"format\": \"{FORMAT_NAME}\")")
+    version = payload.get("version")
+    if version != FORMAT_VERSION:
+        raise DataFormatError(
+            path, f"calibration format version {version!r}; this glovesim reads {FORMAT_VERSION}"
+        )
+    field = "?"
+    try:
+        field = "method"
+        estimator_class = get_estimator(str(payload["method"]))
+        field = "settings"
+        settings = FitSettings.from_dict(payload["settings"])
+        if settings.dip_ratio != "fit":
+            settings = FitSettings(**{**settings.to_dict(), "dip_ratio": float(settings.dip_ratio)})
+        field = "patterns"
+        patterns = tuple(str(p) for p in payload["patterns"])
+        field = "joint_names"
+        joint_names = tuple(str(j) for j in payload["joint_names"])
+        unknown = [j for j in joint_names if j not in JOINT_NAMES]
+        if unknown:
+            raise ValueError(f"unknown joint(s) {', '.join(unknown)}")
+        field = "sensor_range"
+        sensor_range = SensorRange.from_dict(payload["sensor_range"])
+        if sensor_range.low.shape != (len(SENSOR_COLUMNS),):
+            raise ValueError("expected five sensor minima")
+        field = "parameters"
+        estimator = estimator_class.from_parameters(
+            payload["parameters"], joint_names, patterns, sensor_range, settings
+        )
+    except CalibrationError as error:
+        raise DataFormatError(path, str(error), column=field) from None
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+        detail = f"missing {error}" if isinstance(error, KeyError) else str(error)
+        raise DataFormatError(path, f"invalid field '{field}': {detail}") from None
+    _check_finite(estimator, path)
+    return estimator
+
+
+def _check_finite(estimator: Estimator, path: str) -> None:
+    probe = np.vstack([estimator.sensor_range.low, estimator.sensor_range.high])
+    result = estimator.estimate(probe)
+    if not np.all(np.isfinite(result.angles)):
+        raise DataFormatError(path, "calibration produces non-finite angles")
+
+
+# --- what the commands call -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CalibrationSummary:
+    output: str
+    method: str
+    patterns: dict[str, int]
+    joints: int
+    samples: int
+    diagnostics: list[str]
+
+    def lines(self) -> list[str]:
+        trials = ", ".join(f"{p} ({n} trials)" for p, n in self.patterns.items())
+        out = [
+            f"calibrated '{self.method}' on {self.samples} samples: {trials}",
+            f"{self.joints} joints estimated; wrote {self.output}",
+        ]
+        out += [f"note: {line}" for line in self.diagnostics]
+        return out
+
+
+def calibrate_from_files(
+    calibration_csv: str | Path,
+    output: str | Path,
+    *,
+    method: str = "paper",
+    points: int = 50,
+    dip_ratio: str | float = 2.0 / 3.0,
+    ridge: float = 0.0,
+    angles_csv: str | Path | None = None,
+    patterns: list[str] | None = None,
+) -> CalibrationSummary:
+    """`glovesim calibrate`: read, (align), fit, save."""
+    if points < 2:
+        raise CalibrationError(f"--points must be at least 2, not {points}")
+    if not math.isfinite(ridge) or ridge < 0:
+        raise CalibrationError(f"--ridge must be a non-negative number, not {ridge}")
+    settings = FitSettings(points=points, dip_ratio=parse_dip_ratio(dip_ratio), ridge=ridge)
+    if angles_csv is None:
+        recording = read_recording(
+            calibration_csv, require_sensors=True, require_angles=True, require_patterns=True
+        )
+    else:
+        sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
+        angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
+        recording = align_by_normalised_time(sensors, angles)
+    estimator = fit_estimator(recording, method, settings, patterns)
+    save_calibration(estimator, output)
+    counts: dict[str, int] = {}
+    for trial in recording.trials():
+        if patterns is None or trial.pattern in patterns:
+            counts[trial.pattern] = counts.get(trial.pattern, 0) + 1
+    return CalibrationSummary(
+        output=str(output),
+        method=estimator.name,
+        patterns=counts,
+        joints=len(estimator.joint_names),
+        samples=len(recording),
+        diagnostics=estimator.diagnostics(),
+    )
+
+
+@dataclass(frozen=True)
+class EstimateReport:
+    output: str
+    frames: int
+    clamped_frames: int
+    clamped_by_sensor: dict[str, int]
+
+    def line(self) -> str:
+        return f"estimated {self.frames} frames; wrote {self.output}"
+
+    def clamp_line(self) -> str:
+        detail = ", ".join(f"{k} {v}" for k, v in self.clamped_by_sensor.items() if v)
+        return (
+            f"note: {self.clamped_frames} frames had sensor values outside the calibrated range "
+            f"(plus margin) and were clamped to it ({detail})"
+        )
+
+
+def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
+    """The estimate of a recording: trial, pattern, t copied, the angles and the r_p ratios."""
+    if recording.sensors is None:
+        raise DataFormatError(recording.source, "no sensor columns to estimate from", row=1)
+    result = estimator.estimate(recording.sensors)
+    return Recording(
+        trial=recording.trial,
+        pattern=recording.pattern,
+        t=recording.t,
+        angles={name: result.angles[:, j] for j, name in enumerate(result.joint_names)},
+        ratios={p: result.ratios[:, k] for k, p in enumerate(result.patterns)},
+        source=recording.source,
+    )
+
+
+def estimate_file(
+    calibration: str | Path, input_csv: str | Path, output: str | Path
+) -> EstimateReport:
+    """`glovesim estimate`: angles for every frame of a recording, written as CSV."""
+    estimator = load_calibration(calibration)
+    recording = read_recording(input_csv, require_sensors=True)
+    estimate = estimate_recording(estimator, recording)
+    write_recording(output, estimate)
+    sensors = recording.sensors
+    assert sensors is not None
+    low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high
+    outside = (sensors < low) | (sensors > high)
+    return EstimateReport(
+        output=str(output),
+        frames=len(recording),
+        clamped_frames=int(outside.any(axis=1).sum()),
+        clamped_by_sensor={c: int(outside[:, i].sum()) for i, c in enumerate(SENSOR_COLUMNS)},
+    )
+
+
+def settings_payload(estimator: Estimator) -> dict[str, Any]:
+    """The settings of a fitted estimator, for reports."""
+    return {"method": estimator.name, **estimator.settings.to_dict()}

@@ -1,0 +1,177 @@
+"""What every estimator is: fitted on a calibration set, then maps five sensor values to angles.
+
+An estimator instance is a fitted model. `estimate` takes a batch (N, 5) and `estimate_frame`
+one frame (5,); both return an `Estimate`. `parameters()` / `from_parameters()` carry the
+fitted state through the calibration file (plain JSON types only, floats exact).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from glovesim.data import Recording
+from glovesim.joints import SENSOR_COLUMNS
+
+__all__ = ["Estimate", "Estimator", "FitSettings", "SensorRange"]
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Calibration settings shared by the estimators; each uses those that apply to it.
+
+    points: samples of normalised time per pattern for the pattern statistics (method.md).
+    dip_ratio: k in j1 = k * j2; a number (2/3 is the paper's) or "fit" (per pattern, finger).
+    ridge: lambda added to the covariance diagonal before the pseudo-inverse (0: the paper).
+    pinv_rtol: singular values below rtol * the largest of a covariance count as zero.
+    clamp_margin: sensors are clamped to the calibrated range widened by this fraction of it.
+    """
+
+    points: int = 50
+    dip_ratio: float | str = 2.0 / 3.0
+    ridge: float = 0.0
+    pinv_rtol: float = 1e-6
+    clamp_margin: float = 0.05
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "points": self.points,
+            "dip_ratio": self.dip_ratio,
+            "ridge": self.ridge,
+            "pinv_rtol": self.pinv_rtol,
+            "clamp_margin": self.clamp_margin,
+        }
+
+    @classmethod
+    def from_dict(cls, payload: dict[str, Any]) -> FitSettings:
+        return cls(**{k: payload[k] for k in cls().to_dict() if k in payload})
+
+
+@dataclass(frozen=True)
+class SensorRange:
+    """The sensor values seen during calibration, and the clamp derived from them."""
+
+    low: np.ndarray
+    high: np.ndarray
+    margin: float
+
+    @classmethod
+    def of(cls, sensors: np.ndarray, margin: float) -> SensorRange:
+        return cls(low=sensors.min(axis=0), high=sensors.max(axis=0), margin=margin)
+
+    @property
+    def clamp_low(self) -> np.ndarray:
+        return self.low - self.margin * (self.high - self.low)
+
+    @property
+    def clamp_high(self) -> np.ndarray:
+        return self.high + self.margin * (self.high - self.low)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "columns": list(SENSOR_COLUMNS),
+            "min": self.low.tolist(),
+            "max": self.high.tolist(),
+            "margin": self.margin,
+        }
+
+    @classmethod
+    def from_dict(cls, payload: dict[str, Any]) -> SensorRange:
+        return cls(
+            low=np.asarray(payload["min"], dtype=float),
+            high=np.asarray(payload["max"], dtype=float),
+            margin=float(payload["margin"]),
+        )
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Estimated angles (degrees) for a batch (N, J) or one frame (J,).
+
+    ratios: r_p of each representative pattern, (N, P) or (P,); empty when the estimator has
+    no pattern blend. clamped: whether the frame's sensors were clamped to the calibrated range.
+    """
+
+    angles: np.ndarray
+    joint_names: tuple[str, ...]
+    ratios: np.ndarray
+    patterns: tuple[str, ...]
+    clamped: np.ndarray
+
+    def angle(self, name: str) -> np.ndarray:
+        return self.angles[..., self.joint_names.index(name)]
+
+    def as_dict(self) -> dict[str, float]:
+        """One frame's angles by joint name."""
+        if self.angles.ndim != 1:
+            raise ValueError("as_dict is for a single frame")
+        return dict(zip(self.joint_names, self.angles.tolist(), strict=True))
+
+
+class Estimator(ABC):
+    """A fitted estimator. Subclasses register themselves in glovesim.estimators.ESTIMATORS."""
+
+    name: ClassVar[str]
+    summary: ClassVar[str]
+
+    def __init__(
+        self,
+        joint_names: tuple[str, ...],
+        patterns: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+    ) -> None:
+        self.joint_names = tuple(joint_names)
+        self.patterns = tuple(patterns)
+        self.sensor_range = sensor_range
+        self.settings = settings
+        self._clamp_low = sensor_range.clamp_low
+        self._clamp_high = sensor_range.clamp_high
+
+    @classmethod
+    @abstractmethod
+    def fit(cls, calibration_set: Recording, settings: FitSettings) -> Estimator:
+        """Fit on trials carrying sensor and angle columns and a pattern per trial."""
+
+    @abstractmethod
+    def estimate(self, sensors: np.ndarray) -> Estimate:
+        """Angles for a batch of sensor vectors, (N, 5)."""
+
+    def estimate_frame(self, sensors: np.ndarray) -> Estimate:
+        """Angles for one frame (5,). Same numbers as `estimate` on a batch of one."""
+        batch = self.estimate(np.asarray(sensors, dtype=float).reshape(1, -1))
+        return Estimate(
+            angles=batch.angles[0],
+            joint_names=batch.joint_names,
+            ratios=batch.ratios[0],
+            patterns=batch.patterns,
+            clamped=batch.clamped[0],
+        )
+
+    @abstractmethod
+    def parameters(self) -> dict[str, Any]:
+        """The fitted state as JSON types."""
+
+    @classmethod
+    @abstractmethod
+    def from_parameters(
+        cls,
+        parameters: dict[str, Any],
+        joint_names: tuple[str, ...],
+        patterns: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+    ) -> Estimator:
+        """Rebuild a fitted estimator from `parameters()` output."""
+
+    def clamp(self, sensors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sensors clamped to the calibrated range plus margin, and which rows were clamped."""
+        clamped = np.clip(sensors, self._clamp_low, self._clamp_high)
+        return clamped, np.any(clamped != sensors, axis=-1)
+
+    def diagnostics(self) -> list[str]:
+        """Human-readable remarks on the fit (rank-deficient statistics and the like)."""
+        return []

@@ -1,0 +1,419 @@
+"""The paper's estimator: a likelihood-weighted blend of per-pattern joint-angle formulas.
+
+Per representative pattern p (../shared/docs/method.md):
+- j2 of finger i is a cubic in its own sensor S_i (eq. 2);
+- j1 = k * j2, k = 2/3 by default (eq. 1), or fitted per pattern and finger;
+- j3 and every abduction joint are a linear regression on all five sensors (eq. 8);
+- the sensor vector's mean mu_{p,n} and covariance Sigma_{p,n} at N points of normalised time.
+For a sample S: L_{p,n} = exp(-1/2 (S - mu)^T Sigma^+ (S - mu)) (eq. 4), L_p = max_n L_{p,n}
+(eq. 5), r_p = L_p / sum_q L_q (eq. 6), theta = sum_p r_p theta_p(S) (eq. 7), computed in the
+log domain so that a sample far from every pattern still gets finite ratios.
+
+Speed: every per-pattern formula is linear in the features [1, S, S^2, S^3], and every
+Mahalanobis distance is linear in the quadratic features [S_a S_b, S_a, 1] of the centred
+sensors, so a whole batch is two matrix products and a few reductions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from glovesim.data import Recording, normalised_time
+from glovesim.errors import CalibrationError
+from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.joints import (
+    ABDUCTION_JOINTS,
+    FINGERS,
+    JOINT_NAMES,
+    abduction_joint,
+    finger_of,
+    flexion_joints,
+)
+
+__all__ = ["PaperEstimator", "PatternModel", "pattern_statistics", "resample_trial"]
+
+_N_SENSORS = len(FINGERS)
+# Upper triangle of the 6x6 matrix u1 u1^T, u1 = [S - centre, 1]: the 21 monomials
+# u_a * u_b (a <= b), u_a and 1 of a Mahalanobis distance.
+_TRI_A, _TRI_B = np.triu_indices(_N_SENSORS + 1)
+_BATCH_CHUNK = 2048  # measured fastest here: the (P*N, chunk) products stay in cache
+
+
+@dataclass
+class PatternModel:
+    """Everything fitted for one representative pattern.
+
+    cubic[f]: (E, F, G, H) of j2 of finger f in raw sensor units (eq. 2).
+    dip_ratio[f]: k of j1 = k * j2.
+    linear[joint]: (C_1..C_5, I) of a j3 or abduction joint (eq. 8).
+    mean (N, 5), covariance (N, 5, 5), precision (N, 5, 5) = pseudo-inverse, rank (N,)."""
+
+    name: str
+    cubic: dict[str, np.ndarray]
+    dip_ratio: dict[str, float]
+    linear: dict[str, np.ndarray]
+    mean: np.ndarray
+    covariance: np.ndarray
+    precision: np.ndarray
+    rank: np.ndarray
+    trials: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "trials": self.trials,
+            "cubic": {f: c.tolist() for f, c in self.cubic.items()},
+            "dip_ratio": dict(self.dip_ratio),
+            "linear": {j: c.tolist() for j, c in self.linear.items()},
+            "mean": self.mean.tolist(),
+            "covariance": self.covariance.tolist(),
+            "precision": self.precision.tolist(),
+            "rank": self.rank.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, name: str, payload: dict[str, Any]) -> PatternModel:
+        return cls(
+            name=name,
+            cubic={f: np.asarray(c, dtype=float) for f, c in payload["cubic"].items()},
+            dip_ratio={f: float(k) for f, k in payload["dip_ratio"].items()},
+            linear={j: np.asarray(c, dtype=float) for j, c in payload["linear"].items()},
+            mean=np.asarray(payload["mean"], dtype=float),
+            covariance=np.asarray(payload["covariance"], dtype=float),
+            precision=np.asarray(payload["precision"], dtype=float),
+            rank=np.asarray(payload["rank"], dtype=int),
+            trials=int(payload["trials"]),
+        )
+
+
+def resample_trial(t: np.ndarray, values: np.ndarray, points: int) -> np.ndarray:
+    """A trial's (T, k) values at `points` evenly spaced instants of normalised time."""
+    tau = normalised_time(t)
+    grid = np.linspace(0.0, 1.0, points)
+    if len(tau) == 1:
+        return np.repeat(values[:1], points, axis=0)
+    return np.column_stack([np.interp(grid, tau, values[:, j]) for j in range(values.shape[1])])
+
+
+def pattern_statistics(
+    trials: list[np.ndarray], times: list[np.ndarray], settings: FitSettings
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, covariance, pseudo-inverse and rank of the sensor vector at each point.
+
+    The covariance is the unbiased sample covariance across trials (ddof = 1). Singular values
+    of (Sigma + ridge I) below pinv_rtol times the largest count as zero: with fewer than six
+    trials, or sensors that do not move, Sigma is singular and the pseudo-inverse (eq. 15-16)
+    ignores the directions of zero variance."""
+    stacked = np.stack(
+        [resample_trial(t, s, settings.points) for t, s in zip(times, trials, strict=True)]
+    )  # (trials, N, 5)
+    mean = stacked.mean(axis=0)
+    centred = stacked - mean
+    covariance = np.einsum("tni,tnj->nij", centred, centred) / (len(trials) - 1)
+    covariance = 0.5 * (covariance + covariance.transpose(0, 2, 1))
+    regularised = covariance + settings.ridge * np.eye(_N_SENSORS)
+    precision = np.empty_like(covariance)
+    rank = np.empty(settings.points, dtype=int)
+    for n in range(settings.points):
+        eigenvalues, vectors = np.linalg.eigh(regularised[n])
+        top = max(float(eigenvalues[-1]), 0.0)
+        keep = eigenvalues > settings.pinv_rtol * top if top > 0 else np.zeros(5, dtype=bool)
+        inverse = np.where(keep, 1.0 / np.where(keep, eigenvalues, 1.0), 0.0)
+        precision[n] = (vectors * inverse) @ vectors.T
+        rank[n] = int(keep.sum())
+    return mean, covariance, precision, rank
+
+
+def _fit_cubic(sensor: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(E, F, G, H) in raw units; fitted on sensor / scale for conditioning (same polynomial)."""
+    scale = float(np.max(np.abs(sensor))) or 1.0
+    x = sensor / scale
+    design = np.column_stack([x**3, x**2, x, np.ones_like(x)])
+    coef, *_ = np.linalg.lstsq(design, angle, rcond=None)
+    return coef / np.array([scale**3, scale**2, scale, 1.0])
+
+
+def _fit_linear(sensors: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(C_1..C_5, I): ordinary least squares on the five sensors (eq. 8-14)."""
+    scale = np.max(np.abs(sensors), axis=0)
+    scale[scale == 0] = 1.0
+    design = np.column_stack([sensors / scale, np.ones(len(sensors))])
+    coef, *_ = np.linalg.lstsq(design, angle, rcond=None)
+    return np.concatenate([coef[:-1] / scale, coef[-1:]])
+
+
+class PaperEstimator(Estimator):
+    """The paper's method, exactly (method.md), with its gaps filled as method.md says."""
+
+    name: ClassVar[str] = "paper"
+    summary: ClassVar[str] = "the paper's likelihood-weighted blend of per-pattern formulas"
+
+    def __init__(
+        self,
+        models: list[PatternModel],
+        joint_names: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+    ) -> None:
+        super().__init__(joint_names, tuple(m.name for m in models), sensor_range, settings)
+        self.models = models
+        self._compile()
+
+    # --- fitting ----------------------------------------------------------------------------
+
+    @classmethod
+    def fit(cls, calibration_set: Recording, settings: FitSettings) -> PaperEstimator:
+        if calibration_set.sensors is None:
+            raise CalibrationError(f"{calibration_set.source}: calibration set has no sensors")
+        if settings.points < 2:
+            raise CalibrationError(f"--points must be at least 2, not {settings.points}")
+        present = set(calibration_set.angle_names)
+        joints = _producible_joints(present, settings)
+        if not joints:
+            raise CalibrationError(
+                f"{calibration_set.source}: no sensed-joint angle columns (such as index_pip) "
+                "to calibrate on"
+            )
+        trials = calibration_set.trials()
+        by_pattern: dict[str, list] = {}
+        for trial in trials:
+            if not trial.pattern:
+                raise CalibrationError(
+                    f"{calibration_set.source}: trial '{trial.name}' has no pattern name"
+                )
+            by_pattern.setdefault(trial.pattern, []).append(trial)
+        models = []
+        for pattern, pattern_trials in by_pattern.items():
+            models.append(cls._fit_pattern(calibration_set, pattern, pattern_trials, settings))
+        sensor_range = SensorRange.of(calibration_set.sensors, settings.clamp_margin)
+        return cls(models, joints, sensor_range, settings)
+
+    @classmethod
+    def _fit_pattern(
+        cls, recording: Recording, pattern: str, trials: list, settings: FitSettings
+    ) -> PatternModel:
+        where = f"{recording.source}: pattern '{pattern}'"
+        if len(trials) < 2:
+            raise CalibrationError(
+                f"{where} has {len(trials)} trial; its statistics need at least 2 (6 or more "
+                "make the covariances full rank)"
+            )
+        rows = np.concatenate([trial.rows for trial in trials])
+        sensors = recording.sensors[rows]  # type: ignore[index]
+        present = set(recording.angle_names)
+        cubic: dict[str, np.ndarray] = {}
+        dip_ratio: dict[str, float] = {}
+        linear: dict[str, np.ndarray] = {}
+        for i, finger in enumerate(FINGERS):
+            j1, j2, j3 = flexion_joints(finger)
+            if j2 in present:
+                angle = recording.angles[j2][rows]
+                ok = np.isfinite(angle)
+                if ok.sum() < 4:
+                    raise CalibrationError(f"{where}: fewer than 4 samples of {j2} to fit a cubic")
+                cubic[finger] = _fit_cubic(sensors[ok, i], angle[ok])
+                if settings.dip_ratio == "fit":
+                    if j1 not in present:
+                        raise CalibrationError(f"{where}: --dip-ratio fit needs a {j1} column")
+                    distal = recording.angles[j1][rows]
+                    ok = np.isfinite(angle) & np.isfinite(distal)
+                    denominator = float(np.dot(angle[ok], angle[ok]))
+                    dip_ratio[finger] = (
+                        float(np.dot(distal[ok], angle[ok])) / denominator
+                        if denominator > 0
+                        else 2.0 / 3.0
+                    )
+                else:
+                    dip_ratio[finger] = float(settings.dip_ratio)
+            for joint in (j3, abduction_joint(finger)):
+                if joint in present:
+                    angle = recording.angles[joint][rows]
+                    ok = np.isfinite(angle)
+                    if ok.sum() < 6:
+                        raise CalibrationError(f"{where}: fewer than 6 samples of {joint}")
+                    linear[joint] = _fit_linear(sensors[ok], angle[ok])
+        sensor_trials = [recording.sensors[t.rows] for t in trials]  # type: ignore[index]
+        times = [recording.t[t.rows] for t in trials]
+        mean, covariance, precision, rank = pattern_statistics(sensor_trials, times, settings)
+        return PatternModel(
+            name=pattern,
+            cubic=cubic,
+            dip_ratio=dip_ratio,
+            linear=linear,
+            mean=mean,
+            covariance=covariance,
+            precision=precision,
+            rank=rank,
+            trials=len(trials),
+        )
+
+    # --- the fast form ----------------------------------------------------------------------
+
+    def _compile(self) -> None:
+        """Precompute the matrices of the two linear maps (see the module docstring).
+
+        With u1 = [S - centre, 1], log L_{p,n} = -1/2 u1^T E u1 where E is the 6x6 matrix
+        [[Q, -Q m], [-m^T Q, m^T Q m]] (Q = Sigma^+, m = mu - centre); its upper triangle holds
+        the 21 coefficients of the monomials u1_a * u1_b, a <= b."""
+        patterns = len(self.models)
+        points = self.settings.points
+        self._centre = 0.5 * (self.sensor_range.low + self.sensor_range.high)
+        loglik = np.empty((patterns * points, len(_TRI_A)))
+        for p, model in enumerate(self.models):
+            if model.mean.shape[0] != points:
+                raise CalibrationError(
+                    f"pattern '{model.name}' has {model.mean.shape[0]} points, settings say "
+                    f"{points}"
+                )
+            for n in range(points):
+                q = model.precision[n]
+                m = model.mean[n] - self._centre
+                extended = np.empty((_N_SENSORS + 1, _N_SENSORS + 1))
+                extended[:-1, :-1] = q
+                extended[:-1, -1] = extended[-1, :-1] = -(q @ m)
+                extended[-1, -1] = m @ q @ m
+                doubled = np.where(_TRI_A == _TRI_B, 1.0, 2.0)
+                loglik[p * points + n] = -0.5 * doubled * extended[_TRI_A, _TRI_B]
+        self._loglik = np.ascontiguousarray(loglik)
+        # Angles: theta[p, j] = M[p, j] . f(S) with f = [1, S, S^2, S^3] in raw sensor units.
+        joints = self.joint_names
+        coefficients = np.zeros((patterns, len(joints), 1 + 3 * _N_SENSORS))
+        for p, model in enumerate(self.models):
+            for j, joint in enumerate(joints):
+                coefficients[p, j] = self._formula_row(model, joint)
+        self._formulas = np.ascontiguousarray(coefficients.reshape(patterns * len(joints), -1))
+        self._shape = (patterns, len(joints))
+        self._u1 = np.ones(_N_SENSORS + 1)
+        self._features = np.ones(1 + 3 * _N_SENSORS)
+
+    def _formula_row(self, model: PatternModel, joint: str) -> np.ndarray:
+        row = np.zeros(1 + 3 * _N_SENSORS)
+        finger = finger_of(joint)
+        i = FINGERS.index(finger)
+        j1, j2, _ = flexion_joints(finger)
+        if joint in (j1, j2):
+            e, f, g, h = model.cubic[finger]
+            scale = model.dip_ratio[finger] if joint == j1 else 1.0
+            row[0] = h * scale
+            row[1 + i] = g * scale
+            row[1 + _N_SENSORS + i] = f * scale
+            row[1 + 2 * _N_SENSORS + i] = e * scale
+        else:
+            coef = model.linear[joint]
+            row[0] = coef[-1]
+            row[1 : 1 + _N_SENSORS] = coef[:-1]
+        return row
+
+    def log_likelihoods(self, sensors: np.ndarray) -> np.ndarray:
+        """log L_p (eq. 5 in the log domain) for a batch, (N, P), after clamping."""
+        clamped, _ = self.clamp(np.asarray(sensors, dtype=float))
+        return self._log_likelihoods_t(clamped.T).T
+
+    def _log_likelihoods_t(self, sensors_t: np.ndarray) -> np.ndarray:
+        """(P, N) log L_p for sensors given column-wise, (5, N)."""
+        u1 = np.ones((_N_SENSORS + 1, sensors_t.shape[1]))
+        np.subtract(sensors_t, self._centre[:, None], out=u1[:-1])
+        monomials = u1[_TRI_A] * u1[_TRI_B]
+        per_point = (self._loglik @ monomials).reshape(self._shape[0], -1, sensors_t.shape[1])
+        return per_point.max(axis=1)
+
+    @staticmethod
+    def _ratios_t(log_l: np.ndarray) -> np.ndarray:
+        # r_p = softmax(log L_p): the paper's eq. 6 where it is defined, finite everywhere.
+        weights = np.exp(log_l - log_l.max(axis=0))
+        return weights / weights.sum(axis=0)
+
+    def estimate(self, sensors: np.ndarray) -> Estimate:
+        sensors = np.asarray(sensors, dtype=float)
+        if sensors.ndim != 2 or sensors.shape[1] != _N_SENSORS:
+            raise ValueError(f"sensors must be (N, 5), not {sensors.shape}")
+        n = len(sensors)
+        patterns, joints = self._shape
+        angles = np.empty((n, joints))
+        ratios = np.empty((n, patterns))
+        clamped_rows = np.empty(n, dtype=bool)
+        for start in range(0, n, _BATCH_CHUNK):
+            stop = min(start + _BATCH_CHUNK, n)
+            clamped, clamped_rows[start:stop] = self.clamp(sensors[start:stop])
+            s_t = np.ascontiguousarray(clamped.T)
+            r_t = self._ratios_t(self._log_likelihoods_t(s_t))
+            squares = s_t * s_t
+            features = np.concatenate([np.ones((1, stop - start)), s_t, squares, squares * s_t])
+            per_pattern = (self._formulas @ features).reshape(patterns, joints, -1)
+            blended = r_t[0] * per_pattern[0]
+            for p in range(1, patterns):
+                blended += r_t[p] * per_pattern[p]
+            angles[start:stop] = blended.T
+            ratios[start:stop] = r_t.T
+        return Estimate(angles, self.joint_names, ratios, self.patterns, clamped_rows)
+
+    def estimate_frame(self, sensors: np.ndarray) -> Estimate:
+        # The batch arithmetic for one frame, on preallocated buffers: microseconds matter here.
+        row = np.asarray(sensors, dtype=float)
+        clamped = np.minimum(np.maximum(row, self._clamp_low), self._clamp_high)
+        u1 = self._u1
+        np.subtract(clamped, self._centre, out=u1[:-1])
+        monomials = u1[_TRI_A] * u1[_TRI_B]
+        log_l = (self._loglik @ monomials).reshape(self._shape[0], -1).max(axis=1).tolist()
+        top = max(log_l)
+        weights = [math.exp(v - top) for v in log_l]
+        total = sum(weights)
+        ratios = np.array([w / total for w in weights])
+        features = self._features
+        features[1:6] = clamped
+        np.multiply(clamped, clamped, out=features[6:11])
+        np.multiply(features[6:11], clamped, out=features[11:16])
+        angles = ratios @ (self._formulas @ features).reshape(self._shape)
+        return Estimate(
+            angles, self.joint_names, ratios, self.patterns, clamped.tolist() != row.tolist()
+        )
+
+    # --- persistence and reporting ------------------------------------------------------------
+
+    def parameters(self) -> dict[str, Any]:
+        return {"patterns": {m.name: m.to_dict() for m in self.models}}
+
+    @classmethod
+    def from_parameters(
+        cls,
+        parameters: dict[str, Any],
+        joint_names: tuple[str, ...],
+        patterns: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+    ) -> PaperEstimator:
+        stored = parameters["patterns"]
+        models = [PatternModel.from_dict(name, stored[name]) for name in patterns]
+        return cls(models, joint_names, sensor_range, settings)
+
+    def diagnostics(self) -> list[str]:
+        lines = []
+        for model in self.models:
+            deficient = int((model.rank < _N_SENSORS).sum())
+            if deficient:
+                lines.append(
+                    f"pattern '{model.name}': {deficient} of {len(model.rank)} points have a "
+                    f"singular covariance (lowest rank {int(model.rank.min())} of 5; "
+                    f"{model.trials} trials); the pseudo-inverse ignores the directions of "
+                    "zero variance there (--ridge adds a floor)"
+                )
+        return lines
+
+
+def _producible_joints(present: set[str], settings: FitSettings) -> tuple[str, ...]:
+    """Joints the calibration can estimate: j2 (and j1 from it) where j2 is present, j3 and
+    abduction where present."""
+    joints = []
+    for name in JOINT_NAMES:
+        finger = finger_of(name)
+        j1, j2, j3 = flexion_joints(finger)
+        if (name == j2 and j2 in present) or (
+            name == j1 and j2 in present and (settings.dip_ratio != "fit" or j1 in present)
+        ):
+            joints.append(name)
+        elif (name == j3 or name in ABDUCTION_JOINTS) and name in present:
+            joints.append(name)
+    return tuple(joints)
