@@ -11,7 +11,6 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -169,7 +168,7 @@ def load_calibration(path: str | Path) -> Estimator:
     except ValueError as error:
         raise DataFormatError(path, f"invalid number in calibration: {error}") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_NAME:
-        raise DataFormatError(path, f"not a glovesim calibration (no \"format\": \"{FORMAT_NAME}\")")
+        raise DataFormatError(path, f'not a glovesim calibration (no "format": "{FORMAT_NAME}")')
     version = payload.get("version")
     if version != FORMAT_VERSION:
         raise DataFormatError(
@@ -329,7 +328,3 @@ def estimate_file(
         clamped_by_sensor={c: int(outside[:, i].sum()) for i, c in enumerate(SENSOR_COLUMNS)},
     )
 
-
-def settings_payload(estimator: Estimator) -> dict[str, Any]:
-    """The settings of a fitted estimator, for reports."""
-    return {"method": estimator.name, **estimator.settings.to_dict()}

@@ -21,9 +21,9 @@ from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS, ratio_column
 __all__ = [
     "Recording",
     "Trial",
+    "normalised_time",
     "read_recording",
     "write_recording",
-    "normalised_time",
 ]
 
 
@@ -180,20 +180,18 @@ def read_recording(
     index at 100 Hz within each trial; one without `trial` is a single trial."""
     path = str(path)
     try:
-        handle = open(path, encoding="utf-8-sig", newline="")
+        with open(path, encoding="utf-8-sig", newline="") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            body = list(reader)
     except FileNotFoundError:
         raise DataFormatError(path, "no such file") from None
     except IsADirectoryError:
         raise DataFormatError(path, "is a directory, not a CSV file") from None
+    except (csv.Error, UnicodeDecodeError) as error:
+        raise DataFormatError(path, f"not a readable CSV file ({error})") from None
     except OSError as error:
         raise DataFormatError(path, f"cannot read: {error.strerror}") from None
-    with handle:
-        try:
-            reader = csv.reader(handle)
-            header = next(reader, None)
-            body = list(reader)
-        except (csv.Error, UnicodeDecodeError) as error:
-            raise DataFormatError(path, f"not a readable CSV file ({error})") from None
     if header is None or not any(cell.strip() for cell in header):
         raise DataFormatError(path, "empty file: no header row")
     header = [cell.strip() for cell in header]
@@ -211,9 +209,7 @@ def read_recording(
         missing = [c for c in SENSOR_COLUMNS if c not in index]
         raise DataFormatError(path, f"missing sensor column(s): {', '.join(missing)}", row=1)
     if require_sensors and not present_sensors:
-        raise DataFormatError(
-            path, f"missing sensor columns ({', '.join(SENSOR_COLUMNS)})", row=1
-        )
+        raise DataFormatError(path, f"missing sensor columns ({', '.join(SENSOR_COLUMNS)})", row=1)
     angle_names = [name for name in JOINT_NAMES if name in index]
     if require_angles and not angle_names:
         raise DataFormatError(path, "no angle columns (such as index_pip)", row=1)

@@ -7,15 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
-    "GlovesimError",
-    "DataFormatError",
     "CalibrationError",
-    "ScenarioError",
-    "SimulationError",
-    "RenderError",
+    "DataFormatError",
     "GloveError",
     "GlovePortError",
     "GloveTimeoutError",
+    "GlovesimError",
+    "RenderError",
+    "ScenarioError",
+    "SimulationError",
 ]
 
 

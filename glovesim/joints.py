@@ -4,17 +4,17 @@ estimators and the MuJoCo hand (whose joints and actuators carry the same names)
 from __future__ import annotations
 
 __all__ = [
-    "FINGERS",
-    "SENSOR_COLUMNS",
-    "JOINT_NAMES",
-    "FLEXION_JOINTS",
     "ABDUCTION_JOINTS",
+    "FINGERS",
+    "FLEXION_JOINTS",
+    "JOINT_NAMES",
     "META_COLUMNS",
-    "flexion_joints",
+    "SENSOR_COLUMNS",
     "abduction_joint",
-    "sensor_column",
     "finger_of",
+    "flexion_joints",
     "ratio_column",
+    "sensor_column",
 ]
 
 FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["PROJECT_ROOT", "MJCF_DIR", "SCENARIOS_DIR", "shared_dir"]
+__all__ = ["MJCF_DIR", "PROJECT_ROOT", "SCENARIOS_DIR", "shared_dir"]
 
 PROJECT_ROOT: Path = Path(__file__).resolve().parent.parent
 MJCF_DIR: Path = PROJECT_ROOT / "mjcf"

@@ -19,7 +19,7 @@ from glovesim.data import Recording, normalised_time, read_recording
 from glovesim.errors import DataFormatError, GlovesimError
 from glovesim.joints import FINGERS, flexion_joints
 
-__all__ = ["COLUMNS", "ErrorTable", "PAPER_TABLE_I", "score_files", "score_recordings"]
+__all__ = ["COLUMNS", "PAPER_TABLE_I", "ErrorTable", "score_files", "score_recordings"]
 
 COLUMNS: tuple[str, ...] = (*FINGERS, "average")
 
@@ -44,9 +44,7 @@ class ErrorTable:
 
     @property
     def average(self) -> dict[str, float]:
-        return {
-            column: _nanmean([row[column] for row in self.rows.values()]) for column in COLUMNS
-        }
+        return {column: _nanmean([row[column] for row in self.rows.values()]) for column in COLUMNS}
 
     def to_dict(self) -> dict[str, Any]:
         def clean(value: float) -> float | None:
@@ -81,9 +79,12 @@ def _nanmean(values: list[float]) -> float:
 
 def _match_rows(reference: Recording, estimate: Recording) -> np.ndarray:
     """For each reference row, the estimate row with the same trial and time."""
-    if len(reference) == len(estimate) and np.array_equal(reference.trial, estimate.trial):
-        if np.allclose(reference.t, estimate.t, rtol=0, atol=1e-6):
-            return np.arange(len(reference))
+    if (
+        len(reference) == len(estimate)
+        and np.array_equal(reference.trial, estimate.trial)
+        and np.allclose(reference.t, estimate.t, rtol=0, atol=1e-6)
+    ):
+        return np.arange(len(reference))
     lookup = {
         (trial, round(float(t), 6)): i
         for i, (trial, t) in enumerate(zip(estimate.trial, estimate.t, strict=True))
@@ -117,9 +118,7 @@ def score_recordings(
         for trial in reference.trials():
             tau = normalised_time(reference.t[trial.rows])
             keep[trial.rows] = tau >= 1.0 - final - 1e-12
-    errors = {
-        j: np.abs(estimate.angles[j][matched] - reference.angles[j]) for j in common
-    }
+    errors = {j: np.abs(estimate.angles[j][matched] - reference.angles[j]) for j in common}
     rows: dict[str, dict[str, float]] = {}
     samples: dict[str, int] = {}
     labels = np.array([p if p else "(none)" for p in reference.pattern], dtype=object)

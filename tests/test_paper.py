@@ -9,41 +9,8 @@ from conftest import make_calibration_set, true_j2, true_linear
 from glovesim.calibration import fit_estimator
 from glovesim.estimators import FitSettings, PaperEstimator
 from glovesim.estimators.paper import pattern_statistics
+from glovesim.estimators.paper_reference import plain_estimate
 from glovesim.joints import FINGERS, flexion_joints
-
-
-def plain_estimate(estimator: PaperEstimator, sensors: np.ndarray) -> np.ndarray:
-    """Straight from the equations, one sample at a time (eq. 4-7, loops over p and n)."""
-    out = []
-    for s in sensors:
-        s = np.clip(s, estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high)
-        log_l = []
-        for model in estimator.models:
-            best = -np.inf
-            for n in range(len(model.mean)):
-                d = s - model.mean[n]
-                best = max(best, -0.5 * d @ model.precision[n] @ d)
-            log_l.append(best)
-        log_l = np.array(log_l)
-        r = np.exp(log_l - log_l.max())
-        r /= r.sum()
-        angles = np.zeros(len(estimator.joint_names))
-        for p, model in enumerate(estimator.models):
-            for j, joint in enumerate(estimator.joint_names):
-                finger = joint.split("_")[0]
-                i = FINGERS.index(finger)
-                j1, j2, _ = flexion_joints(finger)
-                if joint in (j1, j2):
-                    e, f, g, h = model.cubic[finger]
-                    value = e * s[i] ** 3 + f * s[i] ** 2 + g * s[i] + h
-                    if joint == j1:
-                        value *= model.dip_ratio[finger]
-                else:
-                    c = model.linear[joint]
-                    value = c[:5] @ s + c[5]
-                angles[j] += r[p] * value
-        out.append(angles)
-    return np.array(out)
 
 
 def test_recovers_known_cubics_and_regressions(calibration_set):
@@ -79,9 +46,10 @@ def test_fast_form_matches_the_equations(calibration_set):
     estimator = fit_estimator(calibration_set)
     rng = np.random.default_rng(3)
     sensors = np.vstack([calibration_set.sensors[::37], rng.uniform(-100, 1100, (40, 5))])
-    np.testing.assert_allclose(
-        estimator.estimate(sensors).angles, plain_estimate(estimator, sensors), atol=1e-7
-    )
+    fast = estimator.estimate(sensors)
+    angles, ratios = plain_estimate(estimator, sensors)
+    np.testing.assert_allclose(fast.angles, angles, atol=1e-7)
+    np.testing.assert_allclose(fast.ratios, ratios, atol=1e-9)
 
 
 def test_streaming_equals_batch(calibration_set):

@@ -87,7 +87,7 @@ class SensorRange:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen __init__ costs a microsecond per frame
 class Estimate:
     """Estimated angles (degrees) for a batch (N, J) or one frame (J,).
 

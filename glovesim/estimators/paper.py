@@ -9,9 +9,9 @@ For a sample S: L_{p,n} = exp(-1/2 (S - mu)^T Sigma^+ (S - mu)) (eq. 4), L_p = m
 (eq. 5), r_p = L_p / sum_q L_q (eq. 6), theta = sum_p r_p theta_p(S) (eq. 7), computed in the
 log domain so that a sample far from every pattern still gets finite ratios.
 
-Speed: every per-pattern formula is linear in the features [1, S, S^2, S^3], and every
-Mahalanobis distance is linear in the quadratic features [S_a S_b, S_a, 1] of the centred
-sensors, so a whole batch is two matrix products and a few reductions.
+Speed: every per-pattern formula and every Mahalanobis distance is linear in 26 monomials of
+the centred sensors (u_a u_b, u_a, 1, u_a^3), so a whole batch is one matrix product and a few
+reductions, and one frame a dozen small numpy calls.
 """
 
 from __future__ import annotations
@@ -37,9 +37,18 @@ from glovesim.joints import (
 __all__ = ["PaperEstimator", "PatternModel", "pattern_statistics", "resample_trial"]
 
 _N_SENSORS = len(FINGERS)
-# Upper triangle of the 6x6 matrix u1 u1^T, u1 = [S - centre, 1]: the 21 monomials
-# u_a * u_b (a <= b), u_a and 1 of a Mahalanobis distance.
-_TRI_A, _TRI_B = np.triu_indices(_N_SENSORS + 1)
+# The 26 monomials g(u) of the centred sensors u (u_5 = 1 stands for the constant), ordered
+# so that each family is a contiguous slice: squares, cross terms, linear, constant, cubes.
+_SQUARES = [(a, a) for a in range(_N_SENSORS)]
+_CROSS = [(a, b) for a in range(_N_SENSORS) for b in range(a + 1, _N_SENSORS)]
+_PAIRS = np.array([*_SQUARES, *_CROSS, *((a, _N_SENSORS) for a in range(_N_SENSORS))])
+_TRI_A, _TRI_B = _PAIRS[:, 0], _PAIRS[:, 1]
+_SQUARE = slice(0, _N_SENSORS)
+_LINEAR = slice(_N_SENSORS + len(_CROSS), 2 * _N_SENSORS + len(_CROSS))
+_CONSTANT = 2 * _N_SENSORS + len(_CROSS)
+_CUBE = slice(_CONSTANT + 1, _CONSTANT + 1 + _N_SENSORS)
+_N_FEATURES = _CUBE.stop
+_QUADRATIC = _CONSTANT + 1  # g[:_QUADRATIC] are the entries of u1 u1^T, u1 = [u, 1]
 _BATCH_CHUNK = 2048  # measured fastest here: the (P*N, chunk) products stay in cache
 
 
@@ -253,15 +262,20 @@ class PaperEstimator(Estimator):
     # --- the fast form ----------------------------------------------------------------------
 
     def _compile(self) -> None:
-        """Precompute the matrices of the two linear maps (see the module docstring).
+        """Precompute the one matrix W of the fast form: W @ g(u) = [log L_{p,n}; theta_{p,j}].
 
-        With u1 = [S - centre, 1], log L_{p,n} = -1/2 u1^T E u1 where E is the 6x6 matrix
-        [[Q, -Q m], [-m^T Q, m^T Q m]] (Q = Sigma^+, m = mu - centre); its upper triangle holds
-        the 21 coefficients of the monomials u1_a * u1_b, a <= b."""
+        u = S - c (c: the middle of the calibrated range, for conditioning), u1 = [u, 1] and
+        g(u) = [u1_a u1_b for a <= b (21 monomials), u_a^3 (5)]. A Mahalanobis term is
+        -1/2 u1^T E u1 with E = [[Q, -Q m], [-m^T Q, m^T Q m]] (Q = Sigma^+, m = mu - c); a
+        cubic or linear formula in S is the same polynomial re-expanded around c."""
         patterns = len(self.models)
         points = self.settings.points
+        joints = self.joint_names
         self._centre = 0.5 * (self.sensor_range.low + self.sensor_range.high)
-        loglik = np.empty((patterns * points, len(_TRI_A)))
+        weights = np.zeros((patterns * (points + len(joints)), _N_FEATURES))
+        doubled = np.where(_TRI_A == _TRI_B, 1.0, 2.0)
+        first = np.append(_TRI_A, _N_SENSORS)  # the constant: u1_5 * u1_5
+        second = np.append(_TRI_B, _N_SENSORS)
         for p, model in enumerate(self.models):
             if model.mean.shape[0] != points:
                 raise CalibrationError(
@@ -275,56 +289,61 @@ class PaperEstimator(Estimator):
                 extended[:-1, :-1] = q
                 extended[:-1, -1] = extended[-1, :-1] = -(q @ m)
                 extended[-1, -1] = m @ q @ m
-                doubled = np.where(_TRI_A == _TRI_B, 1.0, 2.0)
-                loglik[p * points + n] = -0.5 * doubled * extended[_TRI_A, _TRI_B]
-        self._loglik = np.ascontiguousarray(loglik)
-        # Angles: theta[p, j] = M[p, j] . f(S) with f = [1, S, S^2, S^3] in raw sensor units.
-        joints = self.joint_names
-        coefficients = np.zeros((patterns, len(joints), 1 + 3 * _N_SENSORS))
-        for p, model in enumerate(self.models):
+                weights[p * points + n, :_QUADRATIC] = (
+                    -0.5 * np.append(doubled, 1.0) * extended[first, second]
+                )
             for j, joint in enumerate(joints):
-                coefficients[p, j] = self._formula_row(model, joint)
-        self._formulas = np.ascontiguousarray(coefficients.reshape(patterns * len(joints), -1))
+                weights[patterns * points + p * len(joints) + j] = self._formula_row(model, joint)
+        self._weights = np.ascontiguousarray(weights)
+        self._split = patterns * points
         self._shape = (patterns, len(joints))
         self._u1 = np.ones(_N_SENSORS + 1)
-        self._features = np.ones(1 + 3 * _N_SENSORS)
+        self._g = np.empty(_N_FEATURES)
+        self._g[_CONSTANT] = 1.0
 
     def _formula_row(self, model: PatternModel, joint: str) -> np.ndarray:
-        row = np.zeros(1 + 3 * _N_SENSORS)
+        """The joint's formula for this pattern as weights on g(u)."""
+        row = np.zeros(_N_FEATURES)
         finger = finger_of(joint)
         i = FINGERS.index(finger)
+        c = self._centre
         j1, j2, _ = flexion_joints(finger)
         if joint in (j1, j2):
-            e, f, g, h = model.cubic[finger]
-            scale = model.dip_ratio[finger] if joint == j1 else 1.0
-            row[0] = h * scale
-            row[1 + i] = g * scale
-            row[1 + _N_SENSORS + i] = f * scale
-            row[1 + 2 * _N_SENSORS + i] = e * scale
+            e, f, g, h = model.cubic[finger] * (model.dip_ratio[finger] if joint == j1 else 1.0)
+            ci = c[i]
+            row[_CUBE.start + i] = e
+            row[_SQUARE.start + i] = 3 * e * ci + f
+            row[_LINEAR.start + i] = 3 * e * ci**2 + 2 * f * ci + g
+            row[_CONSTANT] = e * ci**3 + f * ci**2 + g * ci + h
         else:
             coef = model.linear[joint]
-            row[0] = coef[-1]
-            row[1 : 1 + _N_SENSORS] = coef[:-1]
+            row[_LINEAR] = coef[:-1]
+            row[_CONSTANT] = coef[-1] + coef[:-1] @ c
         return row
 
     def log_likelihoods(self, sensors: np.ndarray) -> np.ndarray:
         """log L_p (eq. 5 in the log domain) for a batch, (N, P), after clamping."""
         clamped, _ = self.clamp(np.asarray(sensors, dtype=float))
-        return self._log_likelihoods_t(clamped.T).T
+        return self._evaluate_t(np.ascontiguousarray(clamped.T))[0].T
 
-    def _log_likelihoods_t(self, sensors_t: np.ndarray) -> np.ndarray:
-        """(P, N) log L_p for sensors given column-wise, (5, N)."""
-        u1 = np.ones((_N_SENSORS + 1, sensors_t.shape[1]))
-        np.subtract(sensors_t, self._centre[:, None], out=u1[:-1])
-        monomials = u1[_TRI_A] * u1[_TRI_B]
-        per_point = (self._loglik @ monomials).reshape(self._shape[0], -1, sensors_t.shape[1])
-        return per_point.max(axis=1)
-
-    @staticmethod
-    def _ratios_t(log_l: np.ndarray) -> np.ndarray:
-        # r_p = softmax(log L_p): the paper's eq. 6 where it is defined, finite everywhere.
-        weights = np.exp(log_l - log_l.max(axis=0))
-        return weights / weights.sum(axis=0)
+    def _evaluate_t(self, sensors_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(log L_p (P, N), theta_{p,j} (P, J, N)) for clamped sensors given column-wise."""
+        count = sensors_t.shape[1]
+        g = np.empty((_N_FEATURES, count))
+        u = g[_LINEAR]
+        np.subtract(sensors_t, self._centre[:, None], out=u)
+        np.multiply(u, u, out=g[_SQUARE])
+        offset = _SQUARE.stop
+        for a in range(_N_SENSORS - 1):
+            width = _N_SENSORS - 1 - a
+            np.multiply(u[a], u[a + 1 :], out=g[offset : offset + width])
+            offset += width
+        g[_CONSTANT] = 1.0
+        np.multiply(g[_SQUARE], u, out=g[_CUBE])
+        out = self._weights @ g
+        patterns, joints = self._shape
+        log_l = out[: self._split].reshape(patterns, -1, count).max(axis=1)
+        return log_l, out[self._split :].reshape(patterns, joints, count)
 
     def estimate(self, sensors: np.ndarray) -> Estimate:
         sensors = np.asarray(sensors, dtype=float)
@@ -332,41 +351,44 @@ class PaperEstimator(Estimator):
             raise ValueError(f"sensors must be (N, 5), not {sensors.shape}")
         n = len(sensors)
         patterns, joints = self._shape
-        angles = np.empty((n, joints))
-        ratios = np.empty((n, patterns))
+        # Column-wise (one row per joint or pattern) so every step is a long contiguous loop.
+        angles_t = np.empty((joints, n))
+        ratios_t = np.empty((patterns, n))
         clamped_rows = np.empty(n, dtype=bool)
+        low, high = self._clamp_low[:, None], self._clamp_high[:, None]
         for start in range(0, n, _BATCH_CHUNK):
             stop = min(start + _BATCH_CHUNK, n)
-            clamped, clamped_rows[start:stop] = self.clamp(sensors[start:stop])
-            s_t = np.ascontiguousarray(clamped.T)
-            r_t = self._ratios_t(self._log_likelihoods_t(s_t))
-            squares = s_t * s_t
-            features = np.concatenate([np.ones((1, stop - start)), s_t, squares, squares * s_t])
-            per_pattern = (self._formulas @ features).reshape(patterns, joints, -1)
-            blended = r_t[0] * per_pattern[0]
+            raw_t = np.ascontiguousarray(sensors[start:stop].T)
+            s_t = np.maximum(raw_t, low)
+            np.minimum(s_t, high, out=s_t)
+            clamped_rows[start:stop] = (s_t != raw_t).any(axis=0)
+            log_l, per_pattern = self._evaluate_t(s_t)
+            # r_p = softmax(log L_p): the paper's eq. 6 where it is defined, finite everywhere.
+            r_t = np.exp(log_l - log_l.max(axis=0))
+            r_t /= r_t.sum(axis=0)
+            blended = angles_t[:, start:stop]
+            np.multiply(r_t[0], per_pattern[0], out=blended)
             for p in range(1, patterns):
                 blended += r_t[p] * per_pattern[p]
-            angles[start:stop] = blended.T
-            ratios[start:stop] = r_t.T
-        return Estimate(angles, self.joint_names, ratios, self.patterns, clamped_rows)
+            ratios_t[:, start:stop] = r_t
+        return Estimate(angles_t.T, self.joint_names, ratios_t.T, self.patterns, clamped_rows)
 
     def estimate_frame(self, sensors: np.ndarray) -> Estimate:
-        # The batch arithmetic for one frame, on preallocated buffers: microseconds matter here.
+        # The batch arithmetic for one frame on preallocated buffers: microseconds matter here.
         row = np.asarray(sensors, dtype=float)
         clamped = np.minimum(np.maximum(row, self._clamp_low), self._clamp_high)
+        g = self._g
         u1 = self._u1
         np.subtract(clamped, self._centre, out=u1[:-1])
-        monomials = u1[_TRI_A] * u1[_TRI_B]
-        log_l = (self._loglik @ monomials).reshape(self._shape[0], -1).max(axis=1).tolist()
+        np.multiply(u1[_TRI_A], u1[_TRI_B], out=g[:_CONSTANT])
+        np.multiply(g[_SQUARE], u1[:-1], out=g[_CUBE])
+        out = self._weights @ g
+        log_l = out[: self._split].reshape(self._shape[0], -1).max(axis=1).tolist()
         top = max(log_l)
         weights = [math.exp(v - top) for v in log_l]
         total = sum(weights)
         ratios = np.array([w / total for w in weights])
-        features = self._features
-        features[1:6] = clamped
-        np.multiply(clamped, clamped, out=features[6:11])
-        np.multiply(features[6:11], clamped, out=features[11:16])
-        angles = ratios @ (self._formulas @ features).reshape(self._shape)
+        angles = ratios @ out[self._split :].reshape(self._shape)
         return Estimate(
             angles, self.joint_names, ratios, self.patterns, clamped.tolist() != row.tolist()
         )
@@ -410,10 +432,10 @@ def _producible_joints(present: set[str], settings: FitSettings) -> tuple[str, .
     for name in JOINT_NAMES:
         finger = finger_of(name)
         j1, j2, j3 = flexion_joints(finger)
-        if (name == j2 and j2 in present) or (
-            name == j1 and j2 in present and (settings.dip_ratio != "fit" or j1 in present)
+        if (
+            (name == j2 and j2 in present)
+            or (name == j1 and j2 in present and (settings.dip_ratio != "fit" or j1 in present))
+            or ((name == j3 or name in ABDUCTION_JOINTS) and name in present)
         ):
-            joints.append(name)
-        elif (name == j3 or name in ABDUCTION_JOINTS) and name in present:
             joints.append(name)
     return tuple(joints)

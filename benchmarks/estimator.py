@@ -1,0 +1,100 @@
+"""Speed of the paper's estimator against a plain implementation measured in the same run.
+
+    python benchmarks/estimator.py [--frames 1000000] [--seed 0]
+
+Streaming: per-frame latency of `estimate_frame` (median, p99). Batch: frames/s of `estimate`
+over a million frames. Baseline: `paper_reference.plain_estimate`, the equations written as
+loops over patterns and points. Runs on one core (BLAS threads pinned to 1 before numpy loads).
+Targets (issue 2): streaming median <= 20 us, batch >= 1,000,000 frames/s, both >= 50x plain.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = "1"
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from glovesim.calibration import fit_estimator  # noqa: E402
+from glovesim.estimators.paper_reference import plain_estimate  # noqa: E402
+from glovesim.subjects import ADL_GRASPS, REPRESENTATIVE_PATTERNS, make_subjects  # noqa: E402
+from glovesim.synth import synthesize  # noqa: E402
+
+
+def latencies_us(call, frames: np.ndarray) -> np.ndarray:
+    out = np.empty(len(frames))
+    clock = time.perf_counter_ns
+    for k, frame in enumerate(frames):
+        start = clock()
+        call(frame)
+        out[k] = (clock() - start) / 1000.0
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=1_000_000)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    subjects = make_subjects(1, args.seed)
+    calibration = synthesize(subjects, REPRESENTATIVE_PATTERNS, 8, args.seed)
+    estimator = fit_estimator(calibration)
+    test = synthesize(subjects, ADL_GRASPS, 2, args.seed + 1)
+    pool = test.sensors
+    assert pool is not None
+    rng = np.random.default_rng(args.seed)
+    stream = pool[rng.integers(0, len(pool), 20_000)]
+    batch = pool[rng.integers(0, len(pool), args.frames)]
+    print(
+        f"calibration: {len(estimator.patterns)} patterns x {estimator.settings.points} points, "
+        f"{len(estimator.joint_names)} joints; frames drawn from {len(pool)} ADL-grasp samples"
+    )
+
+    # Warm up both, then measure them interleaved, so that both see the same machine load.
+    latencies_us(estimator.estimate_frame, stream[:2000])
+    fast_parts, plain_parts = [], []
+    for block in range(20):
+        frames = stream[block * 1000 : (block + 1) * 1000]
+        fast_parts.append(latencies_us(estimator.estimate_frame, frames))
+        plain_parts.append(latencies_us(lambda f: plain_estimate(estimator, f[None]), frames[:50]))
+    fast, plain = np.concatenate(fast_parts), np.concatenate(plain_parts)
+    fast_median, fast_p99 = np.median(fast), np.percentile(fast, 99)
+    plain_median, plain_p99 = np.median(plain), np.percentile(plain, 99)
+    print("streaming, one frame per call:")
+    print(f"  estimate_frame   median {fast_median:8.2f} us   p99 {fast_p99:8.2f} us")
+    print(f"  plain reference  median {plain_median:8.2f} us   p99 {plain_p99:8.2f} us")
+    print(
+        f"  speed-up vs plain: {plain_median / fast_median:.0f}x (median), "
+        f"{plain_p99 / fast_p99:.0f}x (p99); target <= 20 us and >= 50x"
+    )
+
+    estimator.estimate(batch[:10_000])
+    sample = batch[:1000]
+    start = time.perf_counter()
+    plain_estimate(estimator, sample)
+    plain_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    estimator.estimate(batch)
+    fast_rate = len(batch) / (time.perf_counter() - start)
+    start = time.perf_counter()
+    plain_estimate(estimator, sample)
+    plain_rate = 2 * len(sample) / (plain_seconds + time.perf_counter() - start)
+    print(f"batch, {len(batch):,} frames:")
+    print(f"  estimate         {fast_rate:12,.0f} frames/s")
+    print(
+        f"  plain reference  {plain_rate:12,.0f} frames/s "
+        f" (timed on 2 x {len(sample):,} frames, before and after)"
+    )
+    print(
+        f"  speed-up vs plain: {fast_rate / plain_rate:.0f}x; target >= 1,000,000 frames/s, >= 50x"
+    )
+
+
+if __name__ == "__main__":
+    main()
