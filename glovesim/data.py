@@ -1,5 +1,8 @@
 """The interchange CSV of ../shared/docs/data-format.md: read, validate, write (atomically).
 
+Files whose name ends in .npz are the binary twin: the same columns, one array each, for
+recordings too large for CSV to be quick. They are loaded without pickle.
+
 A `Recording` holds one file's samples column-wise: trial and pattern labels, time, the five
 sensor values (when present), the angle columns present, and any extra columns, passed through.
 """
@@ -179,6 +182,11 @@ def read_recording(
     DataFormatError naming file, row and column. A file without a `t` column gets the row
     index at 100 Hz within each trial; one without `trial` is a single trial."""
     path = str(path)
+    if path.endswith(".npz"):
+        recording = _read_npz(path)
+        _check_requirements(recording, path, require_sensors, require_angles, require_patterns)
+        _check_time(recording, path)
+        return recording
     try:
         with open(path, encoding="utf-8-sig", newline="") as handle:
             reader = csv.reader(handle)
@@ -282,6 +290,99 @@ def read_recording(
     return recording
 
 
+def _check_requirements(
+    recording: Recording,
+    path: str,
+    require_sensors: bool,
+    require_angles: bool,
+    require_patterns: bool,
+) -> None:
+    if require_sensors and recording.sensors is None:
+        raise DataFormatError(path, f"missing sensor columns ({', '.join(SENSOR_COLUMNS)})")
+    if require_angles and not recording.angles:
+        raise DataFormatError(path, "no angle columns (such as index_pip)")
+    if require_patterns:
+        empty = np.flatnonzero(recording.pattern == "")
+        if len(empty):
+            raise DataFormatError(
+                path, f"empty pattern name at sample {empty[0]}", column="pattern"
+            )
+
+
+def _read_npz(path: str) -> Recording:
+    """The binary twin: one array per column, same names as the CSV. Never unpickles."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataFormatError(path, "no such file") from None
+    except (OSError, ValueError) as error:
+        raise DataFormatError(path, f"not a readable .npz file ({error})") from None
+    with archive:
+        try:
+            columns = {name: archive[name] for name in archive.files}
+        except ValueError as error:  # object arrays would need pickle: refuse them
+            raise DataFormatError(path, f"unsupported array in .npz file ({error})") from None
+    lengths = {name: len(values) for name, values in columns.items() if values.ndim == 1}
+    if not lengths or len(set(lengths.values())) != 1 or len(lengths) != len(columns):
+        raise DataFormatError(path, "every .npz column must be a 1-D array of the same length")
+    n = next(iter(lengths.values()))
+    if n == 0:
+        raise DataFormatError(path, "no samples")
+
+    def numeric(name: str, required: bool) -> np.ndarray:
+        values = columns[name]
+        if values.dtype.kind not in "fiu":
+            raise DataFormatError(path, f"not numeric ({values.dtype})", column=name)
+        values = values.astype(float)
+        bad = ~np.isfinite(values) if required else np.isinf(values)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise DataFormatError(path, f"sample {k}: not a finite number", column=name)
+        return values
+
+    def text(name: str, default: str) -> np.ndarray:
+        if name not in columns:
+            return np.full(n, default, dtype=object)
+        return columns[name].astype(str).astype(object)
+
+    present = [c for c in SENSOR_COLUMNS if c in columns]
+    if present and len(present) < len(SENSOR_COLUMNS):
+        missing = [c for c in SENSOR_COLUMNS if c not in columns]
+        raise DataFormatError(path, f"missing sensor column(s): {', '.join(missing)}")
+    ratio_names = [c[2:] for c in columns if c.startswith("r_") and len(c) > 2]
+    known = {"trial", "pattern", "t", *SENSOR_COLUMNS, *JOINT_NAMES}
+    known |= {ratio_column(p) for p in ratio_names}
+    return Recording(
+        trial=text("trial", "trial"),
+        pattern=text("pattern", ""),
+        t=numeric("t", True) if "t" in columns else np.zeros(n),
+        sensors=np.column_stack([numeric(c, True) for c in SENSOR_COLUMNS]) if present else None,
+        angles={j: numeric(j, False) for j in JOINT_NAMES if j in columns},
+        ratios={p: numeric(ratio_column(p), False) for p in ratio_names},
+        extra={c: v.astype(str).astype(object) for c, v in columns.items() if c not in known},
+        source=path,
+    )
+
+
+def _write_npz(path: str | Path, recording: Recording) -> None:
+    columns: dict[str, np.ndarray] = {
+        "trial": recording.trial.astype(str),
+        "pattern": recording.pattern.astype(str),
+        "t": recording.t,
+    }
+    if recording.sensors is not None:
+        for j, name in enumerate(SENSOR_COLUMNS):
+            columns[name] = recording.sensors[:, j]
+    for name in recording.angle_names:
+        columns[name] = recording.angles[name]
+    for name, values in recording.ratios.items():
+        columns[ratio_column(name)] = values
+    for name, values in recording.extra.items():
+        columns[name] = values.astype(str)
+    with atomic_write(path, "wb") as handle:
+        np.savez_compressed(handle, **columns)
+
+
 def _check_time(recording: Recording, path: str) -> None:
     for tr in recording.trials():
         times = recording.t[tr.rows]
@@ -310,10 +411,13 @@ def write_recording(
     columns: Iterable[str] | None = None,
     decimals: int | None = None,
 ) -> None:
-    """Write a recording as interchange CSV, atomically.
+    """Write a recording as interchange CSV (or its .npz twin, by suffix), atomically.
 
     Column order: trial, pattern, t, sensors, angles (canonical order), ratios, extra.
     `decimals` rounds floats for compact files; by default values round-trip exactly."""
+    if str(path).endswith(".npz"):
+        _write_npz(path, recording)
+        return
     header: list[str] = ["trial", "pattern", "t"]
     series: list[np.ndarray] = [recording.trial, recording.pattern, recording.t]
     if recording.sensors is not None:

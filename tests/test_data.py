@@ -10,6 +10,7 @@ from conftest import make_calibration_set
 
 from glovesim.data import normalised_time, read_recording, write_recording
 from glovesim.errors import DataFormatError
+from glovesim.joints import SENSOR_COLUMNS
 
 HEADER = "trial,pattern,t,s_thumb,s_index,s_middle,s_ring,s_little,index_pip"
 
@@ -123,3 +124,24 @@ def test_writes_are_atomic(tmp_path):
 def test_normalised_time():
     np.testing.assert_allclose(normalised_time(np.array([2.0, 3.0, 4.0])), [0, 0.5, 1])
     assert normalised_time(np.array([5.0])).tolist() == [0.0]
+
+
+def test_npz_twin_round_trips_and_validates(tmp_path):
+    recording = make_calibration_set(trials=2)
+    recording.ratios["tip"] = np.linspace(0, 1, len(recording))
+    write_recording(tmp_path / "r.npz", recording)
+    again = read_recording(tmp_path / "r.npz")
+    np.testing.assert_array_equal(again.sensors, recording.sensors)
+    np.testing.assert_array_equal(again.angles["index_pip"], recording.angles["index_pip"])
+    np.testing.assert_array_equal(again.ratios["tip"], recording.ratios["tip"])
+    assert again.trial.tolist() == recording.trial.tolist()
+    sensors = {name: recording.sensors[:, j] for j, name in enumerate(SENSOR_COLUMNS)}
+    sensors["s_ring"] = sensors["s_ring"].copy()
+    sensors["s_ring"][7] = np.nan
+    np.savez(tmp_path / "bad.npz", t=recording.t, **sensors)
+    with pytest.raises(DataFormatError, match="sample 7: not a finite number") as info:
+        read_recording(tmp_path / "bad.npz")
+    assert info.value.column == "s_ring"
+    np.savez(tmp_path / "obj.npz", t=np.array([object()], dtype=object))
+    with pytest.raises(DataFormatError, match="unsupported array"):
+        read_recording(tmp_path / "obj.npz")
