@@ -18,9 +18,11 @@ from glovesim.atomic import atomic_write
 from glovesim.data import Recording, normalised_time, read_recording, write_recording
 from glovesim.errors import CalibrationError, DataFormatError
 from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
+from glovesim.estimators.base import CLAMP_MODES
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS
 
 __all__ = [
+    "ALIGNMENTS",
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "CalibrationSummary",
@@ -31,6 +33,7 @@ __all__ = [
     "estimate_recording",
     "fit_estimator",
     "load_calibration",
+    "motion_anchors",
     "parse_dip_ratio",
     "save_calibration",
 ]
@@ -89,12 +92,47 @@ def fit_estimator(
     return estimator_class.fit(calibration_set, settings)
 
 
-def align_by_normalised_time(sensors: Recording, angles: Recording) -> Recording:
+ALIGNMENTS: tuple[str, ...] = ("trial", "motion")
+
+
+def motion_anchors(
+    t: np.ndarray, values: np.ndarray, low: float = 0.1, high: float = 0.9
+) -> np.ndarray:
+    """(start, onset, closure, end) of one open-to-close trial.
+
+    Onset and closure are the first instants the distance from the opening posture reaches
+    `low` and `high` of its largest value; the series may be sensors or angles."""
+    opening = values[: max(1, min(5, len(values)))].mean(axis=0)
+    spread = values.std(axis=0)
+    spread[spread == 0] = 1.0
+    distance = np.linalg.norm((values - opening) / spread, axis=1)
+    top = distance.max()
+    if top <= 0 or len(t) < 4:
+        return np.array([t[0], t[0], t[-1], t[-1]], dtype=float)
+    onset = t[int(np.argmax(distance >= low * top))]
+    closure = t[int(np.argmax(distance >= high * top))]
+    anchors = np.array([t[0], onset, max(closure, onset), t[-1]], dtype=float)
+    # Strictly increasing, so that the piecewise-linear warp is a function.
+    span = max(t[-1] - t[0], 1e-9)
+    for k in range(1, 4):
+        anchors[k] = max(anchors[k], anchors[k - 1] + 1e-6 * span)
+    return anchors
+
+
+def align_by_normalised_time(
+    sensors: Recording, angles: Recording, alignment: str = "trial"
+) -> Recording:
     """Pair sensor trials with reference-angle trials recorded separately, as the paper did.
 
     Per pattern, the k-th sensor trial is paired with the k-th angle trial (file order; the
-    shorter list sets the count) and the angles are interpolated onto the sensor trial's
-    normalised time (0 = open, 1 = closed)."""
+    shorter list sets the count) and the angles are interpolated onto the sensor trial's time.
+    alignment "trial" (the paper's): both trials rescaled to run from 0 (first sample) to 1
+    (last). "motion": a piecewise-linear warp that also lines up motion onset and closure, so
+    rests and holds of different lengths in the two sessions do not shift the closing phase."""
+    if alignment not in ALIGNMENTS:
+        raise CalibrationError(
+            f"alignment must be one of {', '.join(ALIGNMENTS)}, not {alignment!r}"
+        )
     if sensors.sensors is None:
         raise CalibrationError(f"{sensors.source}: the sensor recording has no sensor columns")
     if not angles.angle_names:
@@ -102,6 +140,12 @@ def align_by_normalised_time(sensors: Recording, angles: Recording) -> Recording
     angle_trials: dict[str, list] = {}
     for trial in angles.trials():
         angle_trials.setdefault(trial.pattern, []).append(trial)
+    missing = [p for p in sensors.patterns() if not angle_trials.get(p)]
+    if missing:
+        raise CalibrationError(
+            f"{angles.source}: no reference trials for pattern(s) {', '.join(missing)}"
+        )
+    reference_matrix = angles.angle_matrix()
     used: dict[str, int] = {}
     pieces = []
     for trial in sensors.trials():
@@ -111,19 +155,22 @@ def align_by_normalised_time(sensors: Recording, angles: Recording) -> Recording
             continue
         used[trial.pattern] = k + 1
         reference = candidates[k]
-        tau = normalised_time(sensors.t[trial.rows])
-        tau_ref = normalised_time(angles.t[reference.rows])
+        t = sensors.t[trial.rows]
+        t_ref = angles.t[reference.rows]
+        if alignment == "trial":
+            tau = normalised_time(t)
+            tau_ref = normalised_time(t_ref)
+        else:
+            tau = np.interp(t, motion_anchors(t, sensors.sensors[trial.rows]), [0, 1, 2, 3])
+            ref_values = reference_matrix[reference.rows]
+            ref_values = np.where(np.isfinite(ref_values), ref_values, 0.0)
+            tau_ref = np.interp(t_ref, motion_anchors(t_ref, ref_values), [0, 1, 2, 3])
         piece = sensors.select(trial.rows)
         piece.angles = {
             name: np.interp(tau, tau_ref, angles.angles[name][reference.rows])
             for name in angles.angle_names
         }
         pieces.append(piece)
-    missing = [p for p in sensors.patterns() if not angle_trials.get(p)]
-    if missing:
-        raise CalibrationError(
-            f"{angles.source}: no reference trials for pattern(s) {', '.join(missing)}"
-        )
     aligned = Recording.concatenate(pieces)
     aligned.source = sensors.source
     return aligned
@@ -245,13 +292,19 @@ def calibrate_from_files(
     ridge: float = 0.0,
     angles_csv: str | Path | None = None,
     patterns: list[str] | None = None,
+    clamp: str = "global",
+    alignment: str = "trial",
 ) -> CalibrationSummary:
     """`glovesim calibrate`: read, (align), fit, save."""
     if points < 2:
         raise CalibrationError(f"--points must be at least 2, not {points}")
     if not math.isfinite(ridge) or ridge < 0:
         raise CalibrationError(f"--ridge must be a non-negative number, not {ridge}")
-    settings = FitSettings(points=points, dip_ratio=parse_dip_ratio(dip_ratio), ridge=ridge)
+    if clamp not in CLAMP_MODES:
+        raise CalibrationError(f"--clamp must be one of {', '.join(CLAMP_MODES)}, not {clamp!r}")
+    settings = FitSettings(
+        points=points, dip_ratio=parse_dip_ratio(dip_ratio), ridge=ridge, clamp=clamp
+    )
     if angles_csv is None:
         recording = read_recording(
             calibration_csv, require_sensors=True, require_angles=True, require_patterns=True
@@ -259,7 +312,7 @@ def calibrate_from_files(
     else:
         sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
         angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
-        recording = align_by_normalised_time(sensors, angles)
+        recording = align_by_normalised_time(sensors, angles, alignment)
     estimator = fit_estimator(recording, method, settings, patterns)
     save_calibration(estimator, output)
     counts: dict[str, int] = {}
@@ -327,4 +380,3 @@ def estimate_file(
         clamped_frames=int(outside.any(axis=1).sum()),
         clamped_by_sensor={c: int(outside[:, i].sum()) for i, c in enumerate(SENSOR_COLUMNS)},
     )
-

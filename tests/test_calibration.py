@@ -154,3 +154,35 @@ def test_parse_dip_ratio():
         parse_dip_ratio("lots")
     with pytest.raises(CalibrationError):
         parse_dip_ratio("-1")
+
+
+def _ramp_trial(name: str, rest: float, hold: float, rate: float = 100.0):
+    t = np.arange(0.0, rest + 1.0 + hold, 1.0 / rate)
+    progress = np.clip((t - rest) / 1.0, 0.0, 1.0)
+    progress = progress * progress * (3 - 2 * progress)  # smooth start and stop
+    return t, progress
+
+
+def test_motion_alignment_lines_up_onset_and_closure():
+    # Sensor session: short rest, long hold. Reference session: long rest, short hold.
+    t, progress = _ramp_trial("s", rest=0.3, hold=1.0)
+    t_ref, progress_ref = _ramp_trial("r", rest=1.2, hold=0.2)
+    sensors = Recording(
+        trial=np.array(["s"] * len(t), dtype=object),
+        pattern=np.array(["tip"] * len(t), dtype=object),
+        t=t,
+        sensors=np.outer(progress, [100.0, 600.0, 500.0, 400.0, 300.0]) + 20.0,
+    )
+    reference = Recording(
+        trial=np.array(["r"] * len(t_ref), dtype=object),
+        pattern=np.array(["tip"] * len(t_ref), dtype=object),
+        t=t_ref,
+        angles={"index_pip": 90.0 * progress_ref},
+    )
+    truth = 90.0 * progress
+    by_trial = align_by_normalised_time(sensors, reference, "trial").angles["index_pip"]
+    by_motion = align_by_normalised_time(sensors, reference, "motion").angles["index_pip"]
+    assert np.abs(by_motion - truth).max() < 6.0
+    assert np.abs(by_trial - truth).max() > 30.0
+    with pytest.raises(CalibrationError, match="alignment must be one of"):
+        align_by_normalised_time(sensors, reference, "elastic")

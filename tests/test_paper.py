@@ -42,8 +42,9 @@ def test_dip_ratio_fit_recovers_the_coupling():
             assert model.dip_ratio[finger] == pytest.approx(0.4, abs=1e-12)
 
 
-def test_fast_form_matches_the_equations(calibration_set):
-    estimator = fit_estimator(calibration_set)
+@pytest.mark.parametrize("clamp", ["global", "pattern", "none"])
+def test_fast_form_matches_the_equations(calibration_set, clamp):
+    estimator = fit_estimator(calibration_set, settings=FitSettings(clamp=clamp))
     rng = np.random.default_rng(3)
     sensors = np.vstack([calibration_set.sensors[::37], rng.uniform(-100, 1100, (40, 5))])
     fast = estimator.estimate(sensors)
@@ -52,9 +53,11 @@ def test_fast_form_matches_the_equations(calibration_set):
     np.testing.assert_allclose(fast.ratios, ratios, atol=1e-9)
 
 
-def test_streaming_equals_batch(calibration_set):
-    estimator = fit_estimator(calibration_set)
-    sensors = calibration_set.sensors[::11]
+@pytest.mark.parametrize("clamp", ["global", "pattern", "none"])
+def test_streaming_equals_batch(calibration_set, clamp):
+    estimator = fit_estimator(calibration_set, settings=FitSettings(clamp=clamp))
+    far = np.random.default_rng(5).uniform(-300, 1300, (20, 5))
+    sensors = np.vstack([calibration_set.sensors[::11], far])
     batch = estimator.estimate(sensors)
     for k, row in enumerate(sensors):
         frame = estimator.estimate_frame(row)
@@ -142,3 +145,27 @@ def test_ratios_pick_the_pattern_a_trial_comes_from(calibration_set):
         closed = trial.rows[-10:]
         p = estimator.patterns.index(trial.pattern)
         assert result.ratios[closed, p].mean() > 0.9
+
+
+def test_clamp_modes_bound_the_cubics_differently(calibration_set):
+    tip_rows = calibration_set.pattern == "tip"
+    little_max_in_tip = calibration_set.sensors[tip_rows, 4].max()
+    probe = np.array([[300.0, 400.0, 400.0, 400.0, 700.0]])  # little far above its tip range
+    assert probe[0, 4] > little_max_in_tip * 1.1
+    results = {}
+    for mode in ("global", "pattern", "none"):
+        estimator = fit_estimator(calibration_set, settings=FitSettings(clamp=mode))
+        tip = estimator.models[estimator.patterns.index("tip")]
+        span = tip.sensor_high[4] - tip.sensor_low[4]
+        results[mode] = estimator.estimate(probe)
+        if mode == "pattern":
+            np.testing.assert_allclose(tip.sensor_high[4], little_max_in_tip)
+            assert span > 0
+    # In range of the whole set: global and none agree; per pattern differs.
+    np.testing.assert_allclose(results["global"].angles, results["none"].angles)
+    assert not np.allclose(results["global"].angles, results["pattern"].angles)
+    far = np.array([[5000.0, 400.0, 400.0, 400.0, 400.0]])
+    loose = fit_estimator(calibration_set, settings=FitSettings(clamp="none")).estimate(far)
+    tight = fit_estimator(calibration_set).estimate(far)
+    assert not loose.clamped[0] and tight.clamped[0]
+    assert abs(loose.angle("thumb_mcp")[0]) > abs(tight.angle("thumb_mcp")[0])

@@ -16,7 +16,13 @@ import numpy as np
 from glovesim.data import Recording
 from glovesim.joints import SENSOR_COLUMNS
 
-__all__ = ["Estimate", "Estimator", "FitSettings", "SensorRange"]
+__all__ = ["CLAMP_MODES", "Estimate", "Estimator", "FitSettings", "SensorRange"]
+
+# How sensor values outside the calibrated range are treated (method.md: clamp and say so).
+# global: to the range of the whole calibration set plus margin (the default);
+# pattern: each pattern's formulas to that pattern's own range (its cubic's fitted domain);
+# none: not at all, the paper as printed (a cubic extrapolates freely).
+CLAMP_MODES: tuple[str, ...] = ("global", "pattern", "none")
 
 
 @dataclass(frozen=True)
@@ -28,6 +34,7 @@ class FitSettings:
     ridge: lambda added to the covariance diagonal before the pseudo-inverse (0: the paper).
     pinv_rtol: singular values below rtol * the largest of a covariance count as zero.
     clamp_margin: sensors are clamped to the calibrated range widened by this fraction of it.
+    clamp: one of CLAMP_MODES.
     """
 
     points: int = 50
@@ -35,6 +42,11 @@ class FitSettings:
     ridge: float = 0.0
     pinv_rtol: float = 1e-6
     clamp_margin: float = 0.05
+    clamp: str = "global"
+
+    def __post_init__(self) -> None:
+        if self.clamp not in CLAMP_MODES:
+            raise ValueError(f"clamp must be one of {', '.join(CLAMP_MODES)}, not {self.clamp!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -43,6 +55,7 @@ class FitSettings:
             "ridge": self.ridge,
             "pinv_rtol": self.pinv_rtol,
             "clamp_margin": self.clamp_margin,
+            "clamp": self.clamp,
         }
 
     @classmethod
@@ -128,8 +141,12 @@ class Estimator(ABC):
         self.patterns = tuple(patterns)
         self.sensor_range = sensor_range
         self.settings = settings
-        self._clamp_low = sensor_range.clamp_low
-        self._clamp_high = sensor_range.clamp_high
+        if settings.clamp == "none":
+            self._clamp_low = np.full(len(SENSOR_COLUMNS), -np.inf)
+            self._clamp_high = np.full(len(SENSOR_COLUMNS), np.inf)
+        else:
+            self._clamp_low = sensor_range.clamp_low
+            self._clamp_high = sensor_range.clamp_high
 
     @classmethod
     @abstractmethod
@@ -168,7 +185,8 @@ class Estimator(ABC):
         """Rebuild a fitted estimator from `parameters()` output."""
 
     def clamp(self, sensors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Sensors clamped to the calibrated range plus margin, and which rows were clamped."""
+        """Sensors clamped to the calibrated range plus margin (unless the clamp is "none"), and
+        which rows were clamped."""
         clamped = np.clip(sensors, self._clamp_low, self._clamp_high)
         return clamped, np.any(clamped != sensors, axis=-1)
 

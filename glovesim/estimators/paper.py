@@ -59,7 +59,8 @@ class PatternModel:
     cubic[f]: (E, F, G, H) of j2 of finger f in raw sensor units (eq. 2).
     dip_ratio[f]: k of j1 = k * j2.
     linear[joint]: (C_1..C_5, I) of a j3 or abduction joint (eq. 8).
-    mean (N, 5), covariance (N, 5, 5), precision (N, 5, 5) = pseudo-inverse, rank (N,)."""
+    mean (N, 5), covariance (N, 5, 5), precision (N, 5, 5) = pseudo-inverse, rank (N,).
+    sensor_low, sensor_high: the range of each sensor over this pattern's samples."""
 
     name: str
     cubic: dict[str, np.ndarray]
@@ -70,6 +71,8 @@ class PatternModel:
     precision: np.ndarray
     rank: np.ndarray
     trials: int
+    sensor_low: np.ndarray
+    sensor_high: np.ndarray
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -81,6 +84,8 @@ class PatternModel:
             "covariance": self.covariance.tolist(),
             "precision": self.precision.tolist(),
             "rank": self.rank.tolist(),
+            "sensor_min": self.sensor_low.tolist(),
+            "sensor_max": self.sensor_high.tolist(),
         }
 
     @classmethod
@@ -95,6 +100,8 @@ class PatternModel:
             precision=np.asarray(payload["precision"], dtype=float),
             rank=np.asarray(payload["rank"], dtype=int),
             trials=int(payload["trials"]),
+            sensor_low=np.asarray(payload["sensor_min"], dtype=float),
+            sensor_high=np.asarray(payload["sensor_max"], dtype=float),
         )
 
 
@@ -257,6 +264,8 @@ class PaperEstimator(Estimator):
             precision=precision,
             rank=rank,
             trials=len(trials),
+            sensor_low=sensors.min(axis=0),
+            sensor_high=sensors.max(axis=0),
         )
 
     # --- the fast form ----------------------------------------------------------------------
@@ -297,6 +306,23 @@ class PaperEstimator(Estimator):
         self._weights = np.ascontiguousarray(weights)
         self._split = patterns * points
         self._shape = (patterns, len(joints))
+        self._per_pattern_clamp = self.settings.clamp == "pattern"
+        if self._per_pattern_clamp:
+            margin = self.settings.clamp_margin
+            spans = [m.sensor_high - m.sensor_low for m in self.models]
+            self._pattern_low = np.stack(
+                [m.sensor_low - margin * w for m, w in zip(self.models, spans, strict=True)]
+            )
+            self._pattern_high = np.stack(
+                [m.sensor_high + margin * w for m, w in zip(self.models, spans, strict=True)]
+            )
+            self._loglik_weights = np.ascontiguousarray(weights[: self._split])
+            self._formula_weights = np.ascontiguousarray(
+                weights[self._split :].reshape(patterns, len(joints), _N_FEATURES)
+            )
+            self._u1_patterns = np.ones((patterns, _N_SENSORS + 1))
+            self._g_patterns = np.empty((patterns, _N_FEATURES))
+            self._g_patterns[:, _CONSTANT] = 1.0
         self._u1 = np.ones(_N_SENSORS + 1)
         self._g = np.empty(_N_FEATURES)
         self._g[_CONSTANT] = 1.0
@@ -326,24 +352,39 @@ class PaperEstimator(Estimator):
         clamped, _ = self.clamp(np.asarray(sensors, dtype=float))
         return self._evaluate_t(np.ascontiguousarray(clamped.T))[0].T
 
-    def _evaluate_t(self, sensors_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(log L_p (P, N), theta_{p,j} (P, J, N)) for clamped sensors given column-wise."""
+    def _features_t(self, sensors_t: np.ndarray) -> np.ndarray:
+        """g(u) column-wise, (26, N), for sensors given column-wise, (5, N)."""
         count = sensors_t.shape[1]
         g = np.empty((_N_FEATURES, count))
         u = g[_LINEAR]
         np.subtract(sensors_t, self._centre[:, None], out=u)
         np.multiply(u, u, out=g[_SQUARE])
         offset = _SQUARE.stop
+        # Row by row rather than u1[_TRI_A] * u1[_TRI_B]: the same products, no gathered copies.
         for a in range(_N_SENSORS - 1):
             width = _N_SENSORS - 1 - a
             np.multiply(u[a], u[a + 1 :], out=g[offset : offset + width])
             offset += width
         g[_CONSTANT] = 1.0
         np.multiply(g[_SQUARE], u, out=g[_CUBE])
-        out = self._weights @ g
+        return g
+
+    def _evaluate_t(self, sensors_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(log L_p (P, N), theta_{p,j} (P, J, N)) for clamped sensors given column-wise."""
+        count = sensors_t.shape[1]
         patterns, joints = self._shape
-        log_l = out[: self._split].reshape(patterns, -1, count).max(axis=1)
-        return log_l, out[self._split :].reshape(patterns, joints, count)
+        g = self._features_t(sensors_t)
+        if not self._per_pattern_clamp:
+            out = self._weights @ g
+            log_l = out[: self._split].reshape(patterns, -1, count).max(axis=1)
+            return log_l, out[self._split :].reshape(patterns, joints, count)
+        log_l = (self._loglik_weights @ g).reshape(patterns, -1, count).max(axis=1)
+        per_pattern = np.empty((patterns, joints, count))
+        for p in range(patterns):
+            own = np.maximum(sensors_t, self._pattern_low[p][:, None])
+            np.minimum(own, self._pattern_high[p][:, None], out=own)
+            np.matmul(self._formula_weights[p], self._features_t(own), out=per_pattern[p])
+        return log_l, per_pattern
 
     def estimate(self, sensors: np.ndarray) -> Estimate:
         sensors = np.asarray(sensors, dtype=float)
@@ -382,15 +423,33 @@ class PaperEstimator(Estimator):
         np.subtract(clamped, self._centre, out=u1[:-1])
         np.multiply(u1[_TRI_A], u1[_TRI_B], out=g[:_CONSTANT])
         np.multiply(g[_SQUARE], u1[:-1], out=g[_CUBE])
+        if self._per_pattern_clamp:
+            return self._estimate_frame_per_pattern(row, clamped, g)
         out = self._weights @ g
         log_l = out[: self._split].reshape(self._shape[0], -1).max(axis=1).tolist()
-        top = max(log_l)
-        weights = [math.exp(v - top) for v in log_l]
-        total = sum(weights)
-        ratios = np.array([w / total for w in weights])
+        ratios = _softmax(log_l)
         angles = ratios @ out[self._split :].reshape(self._shape)
         return Estimate(
             angles, self.joint_names, ratios, self.patterns, clamped.tolist() != row.tolist()
+        )
+
+    def _estimate_frame_per_pattern(
+        self, row: np.ndarray, clamped: np.ndarray, g: np.ndarray
+    ) -> Estimate:
+        log_l = (self._loglik_weights @ g).reshape(self._shape[0], -1).max(axis=1).tolist()
+        ratios = _softmax(log_l)
+        own = np.minimum(np.maximum(row, self._pattern_low), self._pattern_high)
+        u1, gp = self._u1_patterns, self._g_patterns
+        np.subtract(own, self._centre, out=u1[:, :-1])
+        np.multiply(u1[:, _TRI_A], u1[:, _TRI_B], out=gp[:, :_CONSTANT])
+        np.multiply(gp[:, _SQUARE], u1[:, :-1], out=gp[:, _CUBE])
+        per_pattern = np.matmul(self._formula_weights, gp[:, :, None])[:, :, 0]
+        return Estimate(
+            ratios @ per_pattern,
+            self.joint_names,
+            ratios,
+            self.patterns,
+            clamped.tolist() != row.tolist(),
         )
 
     # --- persistence and reporting ------------------------------------------------------------
@@ -423,6 +482,14 @@ class PaperEstimator(Estimator):
                     "zero variance there (--ridge adds a floor)"
                 )
         return lines
+
+
+def _softmax(log_l: list[float]) -> np.ndarray:
+    # r_p = softmax(log L_p): the paper's eq. 6 where it is defined, finite everywhere.
+    top = max(log_l)
+    weights = [math.exp(v - top) for v in log_l]
+    total = sum(weights)
+    return np.array([w / total for w in weights])
 
 
 def _producible_joints(present: set[str], settings: FitSettings) -> tuple[str, ...]:

@@ -1,6 +1,7 @@
 """The paper's estimation step written straight from the equations, one sample at a time.
 
-Loops over patterns and points, eq. 4-7 as printed (in the log domain, as method.md asks).
+Loops over patterns and points, eq. 4-7 as printed (in the log domain, as method.md asks),
+with each of the clamp modes of `FitSettings`.
 It is the yardstick the fast form in `paper.py` is tested and benchmarked against; nothing
 else should call it."""
 
@@ -16,10 +17,11 @@ __all__ = ["plain_estimate"]
 
 def plain_estimate(estimator: PaperEstimator, sensors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(angles (N, J), ratios (N, P)) for a batch, computed sample by sample."""
+    mode, margin = estimator.settings.clamp, estimator.settings.clamp_margin
     low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high
     all_angles, all_ratios = [], []
     for sample in np.asarray(sensors, dtype=float):
-        s = np.clip(sample, low, high)
+        s = sample if mode == "none" else np.clip(sample, low, high)
         log_l = []
         for model in estimator.models:
             best = -np.inf
@@ -32,6 +34,11 @@ def plain_estimate(estimator: PaperEstimator, sensors: np.ndarray) -> tuple[np.n
         ratios = [w / sum(weights) for w in weights]  # eq. 6
         angles = np.zeros(len(estimator.joint_names))
         for r, model in zip(ratios, estimator.models, strict=True):
+            if mode == "pattern":
+                span = model.sensor_high - model.sensor_low
+                s = np.clip(
+                    sample, model.sensor_low - margin * span, model.sensor_high + margin * span
+                )
             for j, joint in enumerate(estimator.joint_names):
                 finger = finger_of(joint)
                 i = FINGERS.index(finger)
