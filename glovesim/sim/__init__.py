@@ -1,0 +1,26 @@
+"""Everything that needs MuJoCo: the hand (hand.py), scenario files (scenario.py), the runner
+(runner.py) and offscreen pictures (render.py).
+
+Importing glovesim.sim imports MuJoCo; the estimator and the glove code never do."""
+
+from __future__ import annotations
+
+from glovesim.sim.hand import (
+    NOMINAL_HAND_LENGTH_M,
+    OBJECTS,
+    HandActuators,
+    ObjectPlacement,
+    build_scene,
+    hand_qpos,
+    scale_hand,
+)
+
+__all__ = [
+    "NOMINAL_HAND_LENGTH_M",
+    "OBJECTS",
+    "HandActuators",
+    "ObjectPlacement",
+    "build_scene",
+    "hand_qpos",
+    "scale_hand",
+]

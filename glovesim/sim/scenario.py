@@ -1,0 +1,440 @@
+"""A grasp scenario file (scenarios/*.toml), read and validated into dataclasses.
+
+One dataclass per TOML section. Every problem raises glovesim.errors.ScenarioError naming the
+file and the field (`power.toml: [object].position: expected 3 numbers, got 2`); unknown keys
+are errors too, so a typo never silently falls back to a default.
+
+Sections (scenarios/power.toml is a commented example):
+  name, grasp          the scenario's name and the ADL grasp the glove performs
+  [object]             which object (mjcf/objects/), its pose, how it is supported
+  [hand]               the approach pose of the wrist, relative to the object; the hand size
+  [source]             where the glove signal comes from: reference | synthetic | recording
+  [estimator]          for synthetic and recording sources: the method and its calibration
+  [phases]             settle, squeeze, release, lift and hold timings
+  [squeeze]            degrees added to flexion targets after closing (a grasp past contact)
+  [success]            the criteria
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from glovesim.errors import ScenarioError
+from glovesim.joints import FINGERS
+
+__all__ = [
+    "SOURCE_KINDS",
+    "EstimatorSection",
+    "HandSection",
+    "ObjectSection",
+    "PhaseSection",
+    "Scenario",
+    "SourceSection",
+    "SqueezeSection",
+    "SuccessSection",
+    "load_scenario",
+    "scenario_files",
+]
+
+SOURCE_KINDS: tuple[str, ...] = ("reference", "synthetic", "recording")
+_SUPPORTS: tuple[str, ...] = ("table", "held")
+
+
+@dataclass(frozen=True)
+class ObjectSection:
+    """name: an object of mjcf/objects/ (or an MJCF path relative to the scenario file).
+    position: world position of its centre, m. euler: xyz Euler angles, degrees.
+    support: "table" (rests on it) or "held" (held in place until the fingers have closed)."""
+
+    name: str
+    position: tuple[float, float, float]
+    euler: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    support: str = "table"
+
+
+@dataclass(frozen=True)
+class HandSection:
+    """offset: wrist position minus object centre, world axes, m, for the nominal hand; it is
+    scaled with the hand. euler: the hand's orientation in the world, xyz degrees.
+    length_mm: hand length (wrist crease to middle fingertip); None = the subject's own."""
+
+    offset: tuple[float, float, float]
+    euler: tuple[float, float, float]
+    length_mm: float | None = None
+
+
+@dataclass(frozen=True)
+class SourceSection:
+    """kind: "reference" (the synthetic subject's true angles, no estimator), "synthetic" (the
+    same subject's DG5 values through the estimator) or "recording" (a CSV with sensor columns).
+    subject: "average" or "sNN" (subject NN of glovesim.subjects.make_subjects(NN, seed)).
+    seed: seeds the subject's population, the trial and the glove. pattern: the grasp performed
+    (default: the scenario's grasp). file / trial: the recording and which of its trials."""
+
+    kind: str
+    subject: str = "average"
+    seed: int = 0
+    rate_hz: float = 100.0
+    pattern: str | None = None
+    file: Path | None = None
+    trial: str | None = None
+
+
+@dataclass(frozen=True)
+class EstimatorSection:
+    """method: an estimator of glovesim.estimators.ESTIMATORS. calibration: a CALIB.json path
+    (relative to the scenario file), or "synthetic" to calibrate on the source's subject
+    performing the representative patterns `trials` times each (same glove, same seed)."""
+
+    method: str = "paper"
+    calibration: str | Path = "synthetic"
+    trials: int = 10
+
+
+@dataclass(frozen=True)
+class PhaseSection:
+    """Timings, s (the closing phase lasts as long as the glove signal)."""
+
+    settle_s: float = 0.3
+    squeeze_s: float = 0.3
+    release_s: float = 0.2
+    lift_s: float = 1.0
+    lift_m: float = 0.10
+    hold_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class SqueezeSection:
+    """Degrees added to every flexion target of each finger once the glove has closed the hand,
+    ramped in over phases.squeeze_s and kept through the lift: the motor command of a person
+    pressing on the object, which a glove measuring the finger's resting shape does not see."""
+
+    degrees: Mapping[str, float] = field(default_factory=lambda: dict.fromkeys(FINGERS, 10.0))
+
+
+@dataclass(frozen=True)
+class SuccessSection:
+    """min_lift_m: the object rose at least this much with the hand. max_slip_mm: it moved at
+    most this much relative to the palm from release to the end. max_penetration_mm: no contact
+    between object and hand was deeper than this."""
+
+    min_lift_m: float = 0.08
+    max_slip_mm: float = 10.0
+    max_penetration_mm: float = 2.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    grasp: str
+    path: Path | None
+    object: ObjectSection
+    hand: HandSection
+    source: SourceSection
+    estimator: EstimatorSection
+    phases: PhaseSection
+    squeeze: SqueezeSection
+    success: SuccessSection
+    description: str = ""
+
+    @property
+    def pattern(self) -> str:
+        return self.source.pattern or self.grasp
+
+
+class _Section:
+    """Typed access to one TOML table; every error names file, section and field."""
+
+    def __init__(self, where: str, name: str, table: Any) -> None:
+        self.where = where
+        self.name = name
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: [{name}] must be a table")
+        self.table = table
+        self.used: set[str] = set()
+
+    def error(self, key: str, message: str) -> ScenarioError:
+        prefix = f"[{self.name}]." if self.name else ""
+        return ScenarioError(f"{self.where}: {prefix}{key}: {message}")
+
+    def _get(self, key: str, default: Any) -> Any:
+        self.used.add(key)
+        if key not in self.table:
+            if default is _REQUIRED:
+                raise self.error(key, "missing (required)")
+            return default
+        return self.table[key]
+
+    def string(self, key: str, default: Any = None, choices: tuple[str, ...] = ()) -> Any:
+        value = self._get(key, default)
+        if value is None or (value is default and default is not _REQUIRED):
+            return value
+        if not isinstance(value, str) or not value:
+            raise self.error(key, f"expected a non-empty string, got {value!r}")
+        if choices and value not in choices:
+            raise self.error(key, f"'{value}' is not one of {', '.join(choices)}")
+        return value
+
+    def number(
+        self,
+        key: str,
+        default: Any = None,
+        *,
+        low: float | None = None,
+        high: float | None = None,
+        positive: bool = False,
+    ) -> Any:
+        value = self._get(key, default)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(key, f"expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(key, f"expected a finite number, got {value}")
+        if positive and not value > 0:
+            raise self.error(key, f"must be positive, got {value}")
+        if low is not None and value < low:
+            raise self.error(key, f"must be at least {low}, got {value}")
+        if high is not None and value > high:
+            raise self.error(key, f"must be at most {high}, got {value}")
+        return value
+
+    def integer(self, key: str, default: Any = None, *, low: int | None = None) -> Any:
+        value = self._get(key, default)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {value!r}")
+        if low is not None and value < low:
+            raise self.error(key, f"must be at least {low}, got {value}")
+        return value
+
+    def vector(self, key: str, default: Any = None, n: int = 3) -> Any:
+        value = self._get(key, default)
+        if value is None:
+            return None
+        if not isinstance(value, list | tuple) or len(value) != n:
+            got = len(value) if isinstance(value, list | tuple) else repr(value)
+            raise self.error(key, f"expected {n} numbers, got {got}")
+        out = []
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, int | float):
+                raise self.error(key, f"expected {n} numbers, got {item!r} among them")
+            if not math.isfinite(float(item)):
+                raise self.error(key, f"expected finite numbers, got {item}")
+            out.append(float(item))
+        return tuple(out)
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.table) - self.used)
+        if unknown:
+            known = ", ".join(sorted(self.used))
+            raise self.error(unknown[0], f"unknown field (known: {known})")
+
+
+_REQUIRED = object()
+
+
+def _object(sec: _Section) -> ObjectSection:
+    result = ObjectSection(
+        name=sec.string("name", _REQUIRED),
+        position=sec.vector("position", _REQUIRED),
+        euler=sec.vector("euler", (0.0, 0.0, 0.0)),
+        support=sec.string("support", "table", choices=_SUPPORTS),
+    )
+    sec.finish()
+    return result
+
+
+def _hand(sec: _Section) -> HandSection:
+    length = sec._get("length_mm", "subject")
+    sec.used.add("length_mm")
+    if length == "subject":
+        length_mm = None
+    else:
+        length_mm = sec.number("length_mm", None, low=120.0, high=250.0)
+    result = HandSection(
+        offset=sec.vector("offset", _REQUIRED),
+        euler=sec.vector("euler", _REQUIRED),
+        length_mm=length_mm,
+    )
+    sec.finish()
+    return result
+
+
+def _source(sec: _Section, base: Path | None) -> SourceSection:
+    kind = sec.string("kind", _REQUIRED, choices=SOURCE_KINDS)
+    subject = sec.string("subject", "average")
+    if subject != "average" and not (
+        len(subject) >= 2 and subject[0] == "s" and subject[1:].isdigit() and int(subject[1:]) > 0
+    ):
+        raise sec.error("subject", f"'{subject}' is neither 'average' nor sNN (s01, s02, ...)")
+    file = sec.string("file", None)
+    trial = sec.string("trial", None)
+    if kind == "recording":
+        if file is None:
+            raise sec.error("file", "missing (required when kind = 'recording')")
+        path = Path(file)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        file_path: Path | None = path
+    else:
+        if file is not None:
+            raise sec.error("file", f"only a 'recording' source reads a file (kind = '{kind}')")
+        file_path = None
+    pattern = sec.string("pattern", None)
+    if pattern is not None:
+        from glovesim.subjects import ALL_PATTERNS
+
+        if pattern not in ALL_PATTERNS:
+            raise sec.error("pattern", f"'{pattern}' is not one of {', '.join(ALL_PATTERNS)}")
+    result = SourceSection(
+        kind=kind,
+        subject=subject,
+        seed=sec.integer("seed", 0, low=0),
+        rate_hz=sec.number("rate_hz", 100.0, low=10.0, high=2000.0),
+        pattern=pattern,
+        file=file_path,
+        trial=trial,
+    )
+    sec.finish()
+    return result
+
+
+def _estimator(sec: _Section, base: Path | None) -> EstimatorSection:
+    method = sec.string("method", "paper")
+    from glovesim.estimators import ESTIMATORS
+
+    if method not in ESTIMATORS:
+        raise sec.error("method", f"'{method}' is not one of {', '.join(ESTIMATORS)}")
+    calibration = sec.string("calibration", "synthetic")
+    if calibration != "synthetic":
+        path = Path(calibration)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        calibration = path
+    result = EstimatorSection(
+        method=method, calibration=calibration, trials=sec.integer("trials", 10, low=2)
+    )
+    sec.finish()
+    return result
+
+
+def _phases(sec: _Section) -> PhaseSection:
+    defaults = PhaseSection()
+    values = {
+        key: sec.number(key, getattr(defaults, key), low=0.0, high=60.0)
+        for key in ("settle_s", "squeeze_s", "release_s", "hold_s")
+    }
+    values["lift_s"] = sec.number("lift_s", defaults.lift_s, positive=True, high=60.0)
+    values["lift_m"] = sec.number("lift_m", defaults.lift_m, low=0.0, high=1.0)
+    sec.finish()
+    return PhaseSection(**values)
+
+
+def _squeeze(sec: _Section) -> SqueezeSection:
+    default = SqueezeSection().degrees
+    degrees = {f: sec.number(f, default[f], low=-30.0, high=60.0) for f in FINGERS}
+    sec.finish()
+    return SqueezeSection(degrees=degrees)
+
+
+def _success(sec: _Section) -> SuccessSection:
+    d = SuccessSection()
+    result = SuccessSection(
+        min_lift_m=sec.number("min_lift_m", d.min_lift_m, low=0.0, high=1.0),
+        max_slip_mm=sec.number("max_slip_mm", d.max_slip_mm, positive=True),
+        max_penetration_mm=sec.number("max_penetration_mm", d.max_penetration_mm, positive=True),
+    )
+    sec.finish()
+    return result
+
+
+def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None) -> Scenario:
+    """Validate an already-parsed TOML document (`where` names it in errors)."""
+    from glovesim.subjects import ADL_GRASPS
+
+    top = _Section(where, "", payload)
+    name = top.string("name", _REQUIRED)
+    grasp = top.string("grasp", _REQUIRED, choices=ADL_GRASPS)
+    description = top.string("description", "")
+    sections: dict[str, _Section] = {}
+    for key in (
+        "object", "hand", "source", "estimator", "phases", "squeeze", "success",
+    ):  # fmt: skip
+        top.used.add(key)
+        if key in payload:
+            sections[key] = _Section(where, key, payload[key])
+        elif key in ("object", "hand", "source"):
+            raise ScenarioError(f"{where}: [{key}]: missing section (required)")
+        else:
+            sections[key] = _Section(where, key, {})
+    top.finish()
+    obj = _object(sections["object"])
+    if obj.name.endswith(".xml") and base is not None and not Path(obj.name).is_absolute():
+        obj = ObjectSection(str(base / obj.name), obj.position, obj.euler, obj.support)
+    from glovesim.sim.hand import OBJECTS
+
+    if obj.name not in OBJECTS and not Path(obj.name).is_file():
+        raise ScenarioError(
+            f"{where}: [object].name: '{obj.name}' is neither one of {', '.join(OBJECTS)} "
+            "nor an existing MJCF file"
+        )
+    source = _source(sections["source"], base)
+    if source.kind == "reference" and "estimator" in payload:
+        # Harmless but misleading: say so rather than silently ignore it.
+        raise ScenarioError(
+            f"{where}: [estimator]: a 'reference' source uses no estimator; remove the section"
+        )
+    return Scenario(
+        name=name,
+        grasp=grasp,
+        path=None,
+        object=obj,
+        hand=_hand(sections["hand"]),
+        source=source,
+        estimator=_estimator(sections["estimator"], base),
+        phases=_phases(sections["phases"]),
+        squeeze=_squeeze(sections["squeeze"]),
+        success=_success(sections["success"]),
+        description=description,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate one scenario file."""
+    path = Path(path)
+    where = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{where}: no such scenario file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{where}: is a directory, not a scenario file") from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f"{where}: not UTF-8 text ({error})") from None
+    try:
+        payload = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    scenario = parse_scenario(payload, where, base=path.resolve().parent)
+    return Scenario(**{**scenario.__dict__, "path": path})
+
+
+def scenario_files(path: str | Path) -> list[Path]:
+    """The scenario files a path names: the file itself, or a folder's *.toml, sorted."""
+    path = Path(path)
+    if path.is_dir():
+        files = sorted(path.glob("*.toml"))
+        if not files:
+            raise ScenarioError(f"{path}: no *.toml scenario files in this folder")
+        return files
+    if not path.exists():
+        raise ScenarioError(f"{path}: no such scenario file or folder")
+    return [path]

@@ -1,0 +1,81 @@
+"""Every scene compiles and steps 1 s under random controls without a single MuJoCo warning."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.hand import HAND_XML, OBJECTS, SCENE_XML, ObjectPlacement, build_scene
+from glovesim.sim.runner import euler_quat
+from glovesim.sim.scenario import load_scenario
+
+SCENARIO_FILES = sorted(SCENARIOS_DIR.glob("*.toml"))
+
+
+def _random_steps(model: mujoco.MjModel, seconds: float = 1.0, seed: int = 0) -> mujoco.MjData:
+    rng = np.random.default_rng(seed)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    low, high = model.actuator_ctrlrange.T
+    steps = round(seconds / model.opt.timestep)
+    hold = round(0.1 / model.opt.timestep)
+    for _ in range(0, steps, hold):
+        data.ctrl[:] = rng.uniform(low, high)
+        mujoco.mj_step(model, data, nstep=hold)
+    return data
+
+
+def _assert_clean(data: mujoco.MjData) -> None:
+    counts = data.warning.number
+    names = [mujoco.mjtWarning(i).name for i in range(len(counts)) if counts[i]]
+    assert not names, f"MuJoCo warnings: {names}"
+    assert np.all(np.isfinite(data.qpos))
+
+
+def test_hand_xml_compiles_alone() -> None:
+    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
+    assert model.nu == 20
+    _assert_clean(_random_steps(model))
+
+
+def test_scene_xml_steps_clean() -> None:
+    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    _assert_clean(_random_steps(model))
+
+
+@pytest.mark.parametrize("name", sorted(OBJECTS))
+def test_every_object_file_compiles_standalone(name: str) -> None:
+    model = mujoco.MjModel.from_xml_path(str(OBJECTS[name]))
+    assert model.body("object").id > 0
+    assert model.site("object").id >= 0
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_every_scenario_scene_steps_clean(path) -> None:
+    scenario = load_scenario(path)
+    placement = ObjectPlacement(
+        scenario.object.name,
+        scenario.object.position,
+        tuple(euler_quat(scenario.object.euler)),
+        scenario.object.support,
+    )
+    hand_pos = np.asarray(scenario.object.position) + np.asarray(scenario.hand.offset)
+    # Random flailing would hit the object; the hand is lifted clear so that the test checks
+    # the model, not a collision the scenario never makes.
+    hand_pos[2] += 0.15
+    model = build_scene(
+        None, placement, hand_pos=hand_pos, hand_quat=euler_quat(scenario.hand.euler)
+    )
+    _assert_clean(_random_steps(model, seed=len(path.stem)))
+
+
+def test_random_controls_with_object_in_reach_stay_finite() -> None:
+    # The hand flails at a can standing right beside it: contacts, no warnings.
+    placement = ObjectPlacement("can", (0.45, 0.0, 0.781))
+    model = build_scene(
+        None, placement, hand_pos=(0.40, 0.07, 0.77), hand_quat=euler_quat((65, -90, 0))
+    )
+    data = _random_steps(model, seconds=1.0, seed=3)
+    _assert_clean(data)

@@ -1,0 +1,119 @@
+"""Running scenarios: driven by reference angles the shipped grasps hold their objects; an
+unstable simulation is a failure with its reason, never an exception."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from glovesim.cli import main
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.runner import format_table, run_path, run_scenario
+from glovesim.sim.scenario import load_scenario
+
+GRASPS = ("power", "precision", "lateral", "tripod")
+
+
+@pytest.fixture(scope="module")
+def results() -> dict:
+    return {r.scenario: r for r in run_path(SCENARIOS_DIR)}
+
+
+@pytest.mark.parametrize("grasp", GRASPS)
+def test_reference_angles_hold_the_object(results: dict, grasp: str) -> None:
+    result = results[grasp]
+    assert result.success, result.reason
+    assert result.lift_m > 0.08
+    assert result.slip_mm < 10.0
+    assert result.max_penetration_mm < 2.0
+    assert result.contacts >= 2
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: the synthetic extension posture's thumb pushes the book out of the flat "
+    "fingers when the support goes (docs/hand-model.md)",
+)
+def test_reference_angles_hold_the_book(results: dict) -> None:
+    assert results["extension"].success, results["extension"].reason
+
+
+def test_every_scenario_is_in_the_table(results: dict) -> None:
+    table = format_table(list(results.values()))
+    for name in ("power", "precision", "lateral", "extension", "tripod"):
+        assert name in table
+    assert "scenarios succeeded" in table.splitlines()[-1]
+
+
+def test_same_scenario_same_numbers() -> None:
+    a = run_scenario(SCENARIOS_DIR / "tripod.toml", log_fps=None)
+    b = run_scenario(SCENARIOS_DIR / "tripod.toml", log_fps=None)
+    assert (a.lift_m, a.slip_mm, a.max_penetration_mm) == (
+        b.lift_m,
+        b.slip_mm,
+        b.max_penetration_mm,
+    )
+
+
+def test_a_blow_up_is_a_failure_with_its_reason() -> None:
+    def destabilise(model: mujoco.MjModel) -> None:
+        # Negative damping pumps energy into every finger: the state diverges within steps.
+        model.dof_damping[6:] = -50.0
+        model.dof_armature[6:] = 1e-7
+
+    result = run_scenario(SCENARIOS_DIR / "precision.toml", configure=destabilise, log_fps=None)
+    assert not result.success
+    assert "unstable" in result.reason or "NaN" in result.reason
+    assert result.sim_time_s < 5.0
+    json.dumps(result.to_dict())  # NaN metrics still make valid JSON (null)
+
+
+def test_the_log_holds_states_and_the_reference_posture() -> None:
+    result = run_scenario(SCENARIOS_DIR / "lateral.toml")
+    log = result.log
+    assert log is not None and result.model is not None
+    assert log.qpos.shape[1] == result.model.nq
+    assert log.reference_qpos is not None and log.reference_qpos.shape == log.qpos.shape
+    assert log.fps == pytest.approx(1.0 / (round(1.0 / (30 * 0.01)) * 0.01))
+    assert log.phase[0] == "settle" and log.phase[-1] == "hold"
+    # Only the hand's joints differ between the simulated and the reference rows.
+    first_hold = log.phase.index("hold")
+    assert np.allclose(log.qpos[first_hold, :7], log.reference_qpos[first_hold, :7])
+
+
+def test_an_open_hand_inside_the_object_is_reported() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "power.toml")
+    inside = dataclasses.replace(
+        scenario, hand=dataclasses.replace(scenario.hand, offset=(-0.03, 0.07, -0.01))
+    )
+    result = run_scenario(inside, log_fps=None)
+    assert not result.success
+    assert "overlaps the object" in result.reason
+
+
+def test_cli_run_json(capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["run", str(SCENARIOS_DIR / "tripod.toml"), "--json"])
+    payload = json.loads(capsys.readouterr().out)
+    assert status == 0
+    assert payload["scenario"] == "tripod" and payload["success"] is True
+    for key in ("lift_m", "slip_mm", "max_penetration_mm", "contacts", "wall_time_s"):
+        assert key in payload
+
+
+def test_cli_run_bad_scenario_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\ngrasp = "power"\n', encoding="utf-8")
+    assert main(["run", str(bad)]) == 2
+    assert "bad.toml: [object]: missing section" in capsys.readouterr().err
+
+
+def test_cli_render_picture(tmp_path: Path) -> None:
+    picture = tmp_path / "grasp.png"
+    status = main(["run", str(SCENARIOS_DIR / "precision.toml"), "--render", str(picture)])
+    assert status == 0
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,146 @@
+"""Scenario files: the shipped five validate; every malformed field gets a ScenarioError that
+names the file and the field."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from glovesim.errors import ScenarioError
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.scenario import load_scenario, parse_scenario, scenario_files
+from glovesim.subjects import ADL_GRASPS
+
+POWER = SCENARIOS_DIR / "power.toml"
+
+
+def _payload() -> dict:
+    return tomllib.loads(POWER.read_text(encoding="utf-8"))
+
+
+def test_the_five_shipped_scenarios_validate() -> None:
+    files = scenario_files(SCENARIOS_DIR)
+    assert sorted(p.stem for p in files) == sorted(ADL_GRASPS)
+    for path in files:
+        scenario = load_scenario(path)
+        assert scenario.grasp == path.stem
+        assert scenario.source.kind == "reference"
+        assert scenario.phases.lift_m == pytest.approx(0.10)
+        assert scenario.phases.lift_s == pytest.approx(1.0)
+        assert scenario.phases.hold_s == pytest.approx(2.0)
+        assert scenario.success.max_penetration_mm <= 2.0
+
+
+def test_defaults_fill_optional_sections() -> None:
+    payload = _payload()
+    for key in ("phases", "squeeze", "success"):
+        del payload[key]
+    scenario = parse_scenario(payload, "x.toml")
+    assert scenario.phases.hold_s == 2.0
+    assert set(scenario.squeeze.degrees) == {"thumb", "index", "middle", "ring", "little"}
+
+
+def _mutate(path: tuple[str, ...], value: object) -> dict:
+    payload = copy.deepcopy(_payload())
+    node = payload
+    for key in path[:-1]:
+        node = node[key]
+    if value is _DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return payload
+
+
+_DELETE = object()
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "expected"),
+    [
+        (("object", "position"), [0.4, 0.0], r"\[object\]\.position: expected 3 numbers, got 2"),
+        (("object", "position"), "here", r"\[object\]\.position: expected 3 numbers"),
+        (("object", "name"), "spaceship", r"\[object\]\.name: 'spaceship' is neither"),
+        (("object", "support"), "magic", r"\[object\]\.support: 'magic' is not one of"),
+        (("object", "colour"), "red", r"\[object\]\.colour: unknown field"),
+        (("hand", "offset"), _DELETE, r"\[hand\]\.offset: missing \(required\)"),
+        (("hand", "length_mm"), 20, r"\[hand\]\.length_mm: must be at least"),
+        (("source", "kind"), "telepathy", r"\[source\]\.kind: 'telepathy' is not one of"),
+        (("source", "seed"), 1.5, r"\[source\]\.seed: expected an integer"),
+        (("source", "subject"), "bob", r"\[source\]\.subject: 'bob' is neither"),
+        (("source", "file"), "x.csv", r"\[source\]\.file: only a 'recording' source"),
+        (("phases", "lift_s"), 0, r"\[phases\]\.lift_s: must be positive"),
+        (("phases", "hold_s"), -1, r"\[phases\]\.hold_s: must be at least 0"),
+        (("squeeze", "index"), "a lot", r"\[squeeze\]\.index: expected a number"),
+        (("squeeze", "pinky"), 5, r"\[squeeze\]\.pinky: unknown field"),
+        (("success", "max_slip_mm"), float("nan"), r"\[success\]\.max_slip_mm: expected a finite"),
+        (("grasp",), "juggle", r"grasp: 'juggle' is not one of"),
+    ],
+)
+def test_malformed_fields_are_named(path, value, expected) -> None:
+    with pytest.raises(ScenarioError, match=r"^bad\.toml: " + expected):
+        parse_scenario(_mutate(path, value), "bad.toml")
+
+
+def test_missing_section_is_named() -> None:
+    payload = _payload()
+    del payload["source"]
+    with pytest.raises(ScenarioError, match=r"bad\.toml: \[source\]: missing section"):
+        parse_scenario(payload, "bad.toml")
+
+
+def test_recording_source_needs_a_file() -> None:
+    payload = _mutate(("source", "kind"), "recording")
+    with pytest.raises(ScenarioError, match=r"\[source\]\.file: missing"):
+        parse_scenario(payload, "bad.toml")
+
+
+def test_reference_source_with_estimator_section_is_refused() -> None:
+    payload = _payload()
+    payload["estimator"] = {"method": "paper"}
+    with pytest.raises(ScenarioError, match=r"\[estimator\]: a 'reference' source uses no"):
+        parse_scenario(payload, "bad.toml")
+
+
+def test_unknown_estimator_method_is_named() -> None:
+    payload = _mutate(("source", "kind"), "synthetic")
+    payload["estimator"] = {"method": "crystal_ball"}
+    with pytest.raises(ScenarioError, match=r"\[estimator\]\.method: 'crystal_ball'"):
+        parse_scenario(payload, "bad.toml")
+
+
+def test_synthetic_source_with_estimator_validates() -> None:
+    payload = _mutate(("source", "kind"), "synthetic")
+    payload["estimator"] = {"method": "paper", "calibration": "synthetic", "trials": 6}
+    scenario = parse_scenario(payload, "ok.toml")
+    assert scenario.estimator.method == "paper"
+    assert scenario.estimator.trials == 6
+
+
+def test_bad_toml_syntax_names_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "broken.toml"
+    path.write_text('name = "x"\n[object\n', encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"broken\.toml: not valid TOML"):
+        load_scenario(path)
+
+
+def test_missing_file_and_empty_folder(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario(tmp_path / "nope.toml")
+    with pytest.raises(ScenarioError, match="no \\*.toml scenario files"):
+        scenario_files(tmp_path)
+
+
+def test_paths_in_a_scenario_are_relative_to_its_file(tmp_path: Path) -> None:
+    text = POWER.read_text(encoding="utf-8").replace(
+        'kind = "reference"', 'kind = "recording"\nfile = "data/session.csv"'
+    )
+    text += '\n[estimator]\nmethod = "paper"\ncalibration = "calib.json"\n'
+    path = tmp_path / "mine.toml"
+    path.write_text(text, encoding="utf-8")
+    scenario = load_scenario(path)
+    assert scenario.source.file == tmp_path / "data" / "session.csv"
+    assert scenario.estimator.calibration == tmp_path / "calib.json"
