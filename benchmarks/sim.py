@@ -1,0 +1,232 @@
+"""Simulation speed: our hand holding an object against Menagerie's Shadow Hand, and the
+real-time factor of a whole scenario with the estimator in the loop.
+
+    python benchmarks/sim.py [--scenario power] [--steps 4000] [--repeats 3]
+
+1. Steps per second while grasping. Our hand: the scenario's grasp is closed from the
+   reference posture (glovesim/Grasp-v0 driven by its reference), lifted, and then mj_step is
+   timed with the targets held while the hand-object contacts persist. Baseline: the Shadow
+   Hand (../shared/menagerie/shadow_hand/scene_right.xml, Apache-2.0) with its fingers closed
+   on the scene's ellipsoid, timed the same way in the same run. Both single-threaded,
+   interleaved, best of --repeats. Printed: steps/s each, contacts, ratio ours / Shadow.
+   Skipped with a message where ../shared is absent.
+2. Real-time factor (simulated s / wall s; baseline: real time, 1.0) of the scenario with the
+   paper's estimator: (a) `glovesim run`'s path (run_scenario: estimates the glove trial, then
+   the phases), with and without the one-off setup (synthetic calibration, model build);
+   (b) the gymnasium environment with the estimator streaming one frame per control step
+   (estimate_frame -> action), as live teleoperation would.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from glovesim.paths import SCENARIOS_DIR, shared_dir
+
+SHADOW_CLOSE = {
+    # Thumb opposed over the object, fingers flexed at MCP and the coupled PIP/DIP.
+    "rh_A_THJ5": 0.6, "rh_A_THJ4": 1.1, "rh_A_THJ2": 0.3, "rh_A_THJ1": 0.8,
+    "rh_A_FFJ3": 1.0, "rh_A_FFJ0": 1.6, "rh_A_MFJ3": 1.0, "rh_A_MFJ0": 1.6,
+    "rh_A_RFJ3": 1.0, "rh_A_RFJ0": 1.6, "rh_A_LFJ5": 0.3, "rh_A_LFJ3": 1.0, "rh_A_LFJ0": 1.6,
+}  # fmt: skip
+CHUNK = 100
+
+
+def _timed_steps(
+    model: mujoco.MjModel, data: mujoco.MjData, steps: int, touching
+) -> tuple[float, float]:
+    """(steps/s, mean contacts): mj_step in chunks, failing if the grasp comes apart."""
+    elapsed = 0.0
+    contacts = 0
+    chunks = max(1, steps // CHUNK)
+    for _ in range(chunks):
+        start = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=CHUNK)
+        elapsed += time.perf_counter() - start
+        contacts += data.ncon
+        if not touching():
+            raise SystemExit("benchmark invalid: the object left the hand while timing")
+    return chunks * CHUNK / elapsed, contacts / chunks
+
+
+class OurHand:
+    """The scenario's grasp, closed and lifted by the reference, then held."""
+
+    name = "glovesim hand"
+
+    def __init__(self, scenario: str) -> None:
+        from glovesim.envs.grasp import GraspEnv
+
+        env = GraspEnv(scenario, approach_jitter_m=0.0)
+        env.reset(seed=0)
+        while env.phase_at(env.time_s) != "hold":
+            env.step(env.action_from_degrees(env.reference_angles(env.time_s)))
+        self.model, self.data = env.model, env.data
+        self.env = env
+        self.state = self._save()
+
+    def _save(self) -> np.ndarray:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        return state
+
+    def run(self, steps: int) -> tuple[float, float]:
+        mujoco.mj_setState(self.model, self.data, self.state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
+        return _timed_steps(
+            self.model, self.data, steps, lambda: self.env.hand_object_contacts() > 0
+        )
+
+
+class ShadowHand:
+    """Menagerie's Shadow Hand E3M5 (scene_right.xml) with its fingers closed on the ellipsoid."""
+
+    name = "Shadow Hand (Menagerie)"
+
+    def __init__(self, scene: Path) -> None:
+        self.model = mujoco.MjModel.from_xml_path(str(scene))
+        self.data = mujoco.MjData(self.model)
+        self.object = self.model.body("object").id
+        mujoco.mj_step(self.model, self.data, nstep=1500)  # the object settles on the palm
+        for name, value in SHADOW_CLOSE.items():
+            self.data.actuator(name).ctrl = value
+        mujoco.mj_step(self.model, self.data, nstep=1500)
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self.state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, self.state, spec)
+        if self.object_contacts() < 2:
+            raise SystemExit("benchmark invalid: the Shadow Hand did not close on its object")
+
+    def object_contacts(self) -> int:
+        ncon = self.data.ncon
+        bodies = self.model.geom_bodyid[self.data.contact.geom[:ncon]]
+        return int((bodies == self.object).any(axis=1).sum())
+
+    def run(self, steps: int) -> tuple[float, float]:
+        mujoco.mj_setState(self.model, self.data, self.state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self.data)
+        return _timed_steps(self.model, self.data, steps, lambda: self.object_contacts() > 0)
+
+
+def bench_grasp_steps(scenario: str, steps: int, repeats: int) -> None:
+    print("== steps per second while holding an object (one thread, 2 ms steps)")
+    shared = shared_dir()
+    scene = None if shared is None else shared / "menagerie" / "shadow_hand" / "scene_right.xml"
+    ours = OurHand(scenario)
+    shadow = ShadowHand(scene) if scene is not None and scene.is_file() else None
+    best: dict[str, tuple[float, float]] = {}
+    for _ in range(repeats):
+        for hand in (ours, shadow):
+            if hand is None:
+                continue
+            rate, contacts = hand.run(steps)
+            if hand.name not in best or rate > best[hand.name][0]:
+                best[hand.name] = (rate, contacts)
+    for name, (rate, contacts) in best.items():
+        print(f"  {name:<26} {rate:>9.0f} steps/s   {contacts:4.1f} contacts")
+    if shadow is None:
+        print("  Shadow Hand baseline skipped: ../shared/menagerie/shadow_hand is absent")
+        return
+    ratio = best[ours.name][0] / best[shadow.name][0]
+    print(f"  ratio ours / Shadow Hand: {ratio:.2f}x (target >= 1)")
+
+
+def _best_run(scenario, setup, repeats: int):
+    """(result, least wall seconds) of `repeats` runs of the phases (the setup made once)."""
+    from glovesim.sim.runner import run_scenario
+
+    best = None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = run_scenario(scenario, setup=setup, log_fps=None)
+        wall = time.perf_counter() - start
+        if best is None or wall < best[1]:
+            best = (result, wall)
+    assert best is not None
+    return best
+
+
+def bench_realtime(scenario_name: str, repeats: int) -> None:
+    from glovesim.sim.runner import prepare_scenario
+    from glovesim.sim.scenario import load_scenario
+
+    print("== real-time factor of a whole scenario with the paper's estimator (baseline: 1.0)")
+    scenario = load_scenario(SCENARIOS_DIR / f"{scenario_name}.toml")
+    source = dataclasses.replace(scenario.source, kind="synthetic")
+    estimator = dataclasses.replace(scenario.estimator, method="paper", calibration="synthetic")
+    scenario = dataclasses.replace(scenario, source=source, estimator=estimator)
+
+    start = time.perf_counter()
+    setup = prepare_scenario(scenario)
+    setup_s = time.perf_counter() - start
+    result, run_s = _best_run(scenario, setup, repeats)
+    sim = result.sim_time_s
+    print(
+        f"  run_scenario ({result.grasp}, {result.source}, {result.method}): "
+        f"{'success' if result.success else 'FAILED: ' + result.reason}"
+    )
+    print(f"    phases only:          {sim:.2f} s simulated in {run_s:.3f} s wall -> "
+          f"{sim / run_s:6.1f}x real time (target >= 30)")  # fmt: skip
+    print(f"    with setup ({setup_s:.2f} s: calibration, model): "
+          f"{sim / (run_s + setup_s):6.1f}x real time")  # fmt: skip
+    reference = load_scenario(SCENARIOS_DIR / f"{scenario_name}.toml")
+    if reference.source.kind == "reference":
+        plain, plain_s = _best_run(reference, prepare_scenario(reference), repeats)
+        print(f"    same scenario from reference angles (no estimator): "
+              f"{plain.sim_time_s / plain_s:6.1f}x real time")  # fmt: skip
+
+    # Streaming: one estimate_frame per control step, as a live glove would feed the hand.
+    from glovesim.envs.grasp import GraspEnv
+    from glovesim.joints import JOINT_NAMES
+    from glovesim.sources import calibrate_for_source, glove_frames
+
+    frames = glove_frames(source, scenario.pattern)
+    fitted = calibrate_for_source(source, "paper", "synthetic", estimator.trials)
+    columns = [JOINT_NAMES.index(name) for name in fitted.joint_names]
+    env = GraspEnv(scenario, approach_jitter_m=0.0)
+    env.reset(seed=0)
+    end = float(frames.t[-1])
+    # The env's reference beyond the trial's end is the last frame plus the squeeze ramp.
+    squeeze = env.reference_angles(1e9) - env.reference_angles(end)
+    terminated = False
+    info: dict = {}
+    start = time.perf_counter()
+    while not terminated:
+        t = env.time_s
+        k = max(0, int(np.searchsorted(frames.t, t, side="right")) - 1)
+        angles = np.zeros(len(JOINT_NAMES))
+        angles[columns] = fitted.estimate_frame(frames.sensors[k]).angles
+        if t > end:
+            angles += min(1.0, (t - end) / max(scenario.phases.squeeze_s, 1e-9)) * squeeze
+        _, _, terminated, _, info = env.step(env.action_from_degrees(angles))
+    wall = time.perf_counter() - start
+    outcome = "success" if info.get("success") else f"FAILED: {info.get('reason')}"
+    print(f"  environment, estimator streaming per {env.dt * 1000:.0f} ms step: {outcome}")
+    print(
+        f"    {env.time_s:.2f} s simulated in {wall:.3f} s wall -> "
+        f"{env.time_s / wall:6.1f}x real time"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="power", help="grasp scenario (default power)")
+    parser.add_argument("--steps", type=int, default=4000, help="timed steps per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args(argv)
+    print(f"mujoco {mujoco.__version__}, scenario {args.scenario}")
+    bench_grasp_steps(args.scenario, args.steps, args.repeats)
+    bench_realtime(args.scenario, args.repeats)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
