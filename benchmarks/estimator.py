@@ -79,14 +79,18 @@ def main() -> None:
     start = time.perf_counter()
     plain_estimate(estimator, sample)
     plain_seconds = time.perf_counter() - start
-    start = time.perf_counter()
-    estimator.estimate(batch)
-    fast_rate = len(batch) / (time.perf_counter() - start)
+    seconds = []
+    for _ in range(3):  # the first pass also pays the page faults of its 170 MB of output
+        start = time.perf_counter()
+        estimator.estimate(batch)
+        seconds.append(time.perf_counter() - start)
+    fast_rate = len(batch) / float(np.median(seconds))
+    first_rate = len(batch) / seconds[0]
     start = time.perf_counter()
     plain_estimate(estimator, sample)
     plain_rate = 2 * len(sample) / (plain_seconds + time.perf_counter() - start)
     print(f"batch, {len(batch):,} frames:")
-    print(f"  estimate         {fast_rate:12,.0f} frames/s")
+    print(f"  estimate         {fast_rate:12,.0f} frames/s (median of 3; first {first_rate:,.0f})")
     print(
         f"  plain reference  {plain_rate:12,.0f} frames/s "
         f" (timed on 2 x {len(sample):,} frames, before and after)"

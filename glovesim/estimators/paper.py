@@ -326,6 +326,11 @@ class PaperEstimator(Estimator):
         self._u1 = np.ones(_N_SENSORS + 1)
         self._g = np.empty(_N_FEATURES)
         self._g[_CONSTANT] = 1.0
+        # Views into one output buffer, and where each pattern's points start, for one frame.
+        self._out = np.empty(len(weights))
+        self._out_loglik = self._out[: self._split]
+        self._out_theta = self._out[self._split :].reshape(self._shape)
+        self._pattern_starts = np.arange(patterns) * points
 
     def _formula_row(self, model: PatternModel, joint: str) -> np.ndarray:
         """The joint's formula for this pattern as weights on g(u)."""
@@ -425,10 +430,9 @@ class PaperEstimator(Estimator):
         np.multiply(g[_SQUARE], u1[:-1], out=g[_CUBE])
         if self._per_pattern_clamp:
             return self._estimate_frame_per_pattern(row, clamped, g)
-        out = self._weights @ g
-        log_l = out[: self._split].reshape(self._shape[0], -1).max(axis=1).tolist()
-        ratios = _softmax(log_l)
-        angles = ratios @ out[self._split :].reshape(self._shape)
+        np.matmul(self._weights, g, out=self._out)
+        ratios = _softmax(np.maximum.reduceat(self._out_loglik, self._pattern_starts).tolist())
+        angles = np.dot(ratios, self._out_theta)
         return Estimate(
             angles, self.joint_names, ratios, self.patterns, clamped.tolist() != row.tolist()
         )
@@ -436,7 +440,7 @@ class PaperEstimator(Estimator):
     def _estimate_frame_per_pattern(
         self, row: np.ndarray, clamped: np.ndarray, g: np.ndarray
     ) -> Estimate:
-        log_l = (self._loglik_weights @ g).reshape(self._shape[0], -1).max(axis=1).tolist()
+        log_l = np.maximum.reduceat(self._loglik_weights @ g, self._pattern_starts).tolist()
         ratios = _softmax(log_l)
         own = np.minimum(np.maximum(row, self._pattern_low), self._pattern_high)
         u1, gp = self._u1_patterns, self._g_patterns
