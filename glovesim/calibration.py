@@ -28,6 +28,7 @@ __all__ = [
     "CalibrationSummary",
     "EstimateReport",
     "align_by_normalised_time",
+    "calibrate_and_save",
     "calibrate_from_files",
     "estimate_file",
     "estimate_recording",
@@ -313,18 +314,29 @@ def calibrate_from_files(
         sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
         angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
         recording = align_by_normalised_time(sensors, angles, alignment)
+    return calibrate_and_save(recording, output, method, settings, patterns)
+
+
+def calibrate_and_save(
+    recording: Recording,
+    output: str | Path,
+    method: str = "paper",
+    settings: FitSettings | None = None,
+    patterns: list[str] | None = None,
+) -> CalibrationSummary:
+    """Fit on a calibration set, write the calibration file, and say what was fitted."""
     estimator = fit_estimator(recording, method, settings, patterns)
     save_calibration(estimator, output)
     counts: dict[str, int] = {}
     for trial in recording.trials():
-        if patterns is None or trial.pattern in patterns:
+        if trial.pattern in estimator.patterns:
             counts[trial.pattern] = counts.get(trial.pattern, 0) + 1
     return CalibrationSummary(
         output=str(output),
         method=estimator.name,
         patterns=counts,
         joints=len(estimator.joint_names),
-        samples=len(recording),
+        samples=int(np.isin(recording.pattern, estimator.patterns).sum()),
         diagnostics=estimator.diagnostics(),
     )
 

@@ -5,7 +5,7 @@ glove streams. A DG5 gives no angles, so, as in the paper, each trial is paired 
 time (0 = open, 1 = closed) with a reference angle trajectory of the same pattern: the average
 synthetic subject's by default, or a trial of a reference file recorded with a many-sensor
 glove (`--reference`; its trials are reused in turn when it has fewer than k). The result is an
-ordinary calibration file (glovesim.calibration.fit_estimator / save_calibration).
+ordinary calibration file (glovesim.calibration.calibrate_and_save).
 
 Interactive: Enter starts a trial (hand open), Enter ends it (hand closed), then keep or redo.
 Non-interactive (`--yes`): timed trials (`trial_seconds` each after `open_seconds` of rest), a
@@ -27,8 +27,7 @@ import numpy as np
 from glovesim.calibration import (
     CalibrationSummary,
     align_by_normalised_time,
-    fit_estimator,
-    save_calibration,
+    calibrate_and_save,
 )
 from glovesim.data import Recording, read_recording, write_recording
 from glovesim.errors import CalibrationError, GloveError, GlovesimError
@@ -316,13 +315,4 @@ def run_live_calibration(
     aligned = align_by_normalised_time(sensors, ref)
     if save_trials is not None:
         write_recording(save_trials, aligned)
-    estimator = fit_estimator(aligned, method, settings or FitSettings(), patterns)
-    save_calibration(estimator, output)
-    return CalibrationSummary(
-        output=str(output),
-        method=estimator.name,
-        patterns=counters,
-        joints=len(estimator.joint_names),
-        samples=len(aligned),
-        diagnostics=estimator.diagnostics(),
-    )
+    return calibrate_and_save(aligned, output, method, settings or FitSettings(), patterns)
