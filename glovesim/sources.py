@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -133,7 +134,7 @@ def calibrate_for_source(
     """The estimator of a scenario: loaded from a CALIB.json, or ("synthetic") fitted on the
     source's subject performing the representative patterns `trials` times each, wearing the
     same synthetic glove (same seed) as in the scenario's trial."""
-    from glovesim.calibration import fit_estimator, load_calibration
+    from glovesim.calibration import load_calibration
 
     if calibration != "synthetic":
         estimator = load_calibration(calibration)
@@ -148,12 +149,29 @@ def calibrate_for_source(
             "[estimator].calibration = 'synthetic' needs a synthetic source; a recording needs "
             "a CALIB.json path"
         )
+    return _synthetic_calibration(
+        source.subject, source.seed, float(source.rate_hz), method, trials
+    )
+
+
+@lru_cache(maxsize=32)
+def _synthetic_calibration(
+    subject: str, seed: int, rate_hz: float, method: str, trials: int
+) -> Estimator:
+    """One synthetic calibration per subject, seed, rate, method and trial count in a process:
+    everything it depends on is in the key and the synthesis is deterministic, so the five
+    scenarios of scenarios/paper/ (same subject and seed) calibrate once instead of five times.
+    Estimators are used read-only (estimate, estimate_frame)."""
+    from glovesim.calibration import fit_estimator
     from glovesim.subjects import REPRESENTATIVE_PATTERNS
     from glovesim.synth import synthesize
 
-    subject = subject_for(source.subject, source.seed)
     calibration_set = synthesize(
-        [subject], REPRESENTATIVE_PATTERNS, trials=trials, seed=source.seed, rate_hz=source.rate_hz
+        [subject_for(subject, seed)],
+        REPRESENTATIVE_PATTERNS,
+        trials=trials,
+        seed=seed,
+        rate_hz=rate_hz,
     )
     return fit_estimator(calibration_set, method=method)
 

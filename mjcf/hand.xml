@@ -18,17 +18,23 @@
 
   <!--
     2 ms step with implicitfast: joint damping and actuator velocity terms are integrated
-    implicitly, so light phalanges with stiff position servos stay stable at this step.
+    implicitly, so light phalanges with stiff position servos stay stable at this step. The
+    grasp scenarios run at 5 ms ([physics] timestep_s); MuJoCo then raises every solref time
+    constant below two steps (pads, objects, the wrist weld) to 0.01 s (docs/hand-model.md).
     Elliptic cones with impratio 100 (as LEAP's hand; Menagerie's others use 10): friction is
     made 100 times stiffer than the normal direction, so a held object does not creep. Measured
     on the can of scenarios/power.toml: 15 mm of creep in the 3 s of lift and hold at 10, 2 mm
     at 100, with no cost in speed (noslip_iterations would do the same at twice the step
-    cost). multiccd gives several contact points on flat faces (book, key, table) instead of
-    one wandering point. Island discovery is switched off: hand and object form one island
-    anyway, and skipping the search measured 9 % more steps/s while holding the can.
+    cost). multiccd is off: it only acts on pairs solved by the general convex collider, and
+    here those are the can's cylinder against capsules, the palm box and the table; the
+    boxes (book, key, cube, table) and spheres meet capsules and boxes through MuJoCo's
+    analytic colliders, which return their several contact points anyway. Measured while
+    holding the can: multiccd on costs 13-18 % of the steps/s and changes no scenario's
+    outcome (slip 3.1 vs 2.9 mm). Island discovery is switched off: hand and object form one
+    island anyway, and skipping the search measured 9 % more steps/s while holding the can.
   -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="100">
-    <flag multiccd="enable" island="disable"/>
+    <flag multiccd="disable" island="disable"/>
   </option>
 
   <default>
@@ -48,9 +54,13 @@
       <!--
         Menagerie-scale joint dissipation; armature (reflected inertia of tendons and
         muscle) keeps the servo bandwidth of the gram-scale distal phalanges below the
-        step rate.
+        step rate. No frictionloss: MuJoCo solves each joint's dry friction as one more
+        constraint row, and 20 of them were a third of the rows of a grasp (20 of 62 while
+        holding the can) for a dead band of 0.1-0.3 degrees under servos of 1-4 N m/rad;
+        the damping dissipates the same energy. Measured: 15-30 % more steps/s holding the
+        can, no scenario's outcome changed.
       -->
-      <joint type="hinge" axis="0 1 0" damping="0.05" armature="0.001" frictionloss="0.005"/>
+      <joint type="hinge" axis="0 1 0" damping="0.05" armature="0.001"/>
       <!--
         Position servos: torque = kp * (target - angle). kp in N m / rad; a squeeze of
         10-20 degrees past contact gives fingertip forces of a few newtons, the range of an

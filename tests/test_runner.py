@@ -16,7 +16,7 @@ from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.runner import format_table, run_path, run_scenario
 from glovesim.sim.scenario import load_scenario
 
-GRASPS = ("power", "precision", "lateral", "tripod")
+GRASPS = ("power", "precision", "lateral", "extension", "tripod")
 
 
 @pytest.fixture(scope="module")
@@ -34,13 +34,23 @@ def test_reference_angles_hold_the_object(results: dict, grasp: str) -> None:
     assert result.contacts >= 2
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: the synthetic extension posture's thumb pushes the book out of the flat "
-    "fingers when the support goes (docs/hand-model.md)",
-)
-def test_reference_angles_hold_the_book(results: dict) -> None:
-    assert results["extension"].success, results["extension"].reason
+def test_the_scenario_step_and_the_reach_are_applied(results: dict) -> None:
+    assert all(r.timestep_s == pytest.approx(0.005) for r in results.values())
+    result = run_scenario(SCENARIOS_DIR / "extension.toml")
+    log = result.log
+    assert log is not None
+    scenario = load_scenario(SCENARIOS_DIR / "extension.toml")
+    # The wrist starts short of the approach pose by [hand].approach (scaled to the hand) and
+    # is at the approach pose when the squeeze begins.
+    squeeze = log.phase.index("squeeze")
+    travelled = log.mocap_pos[squeeze, 0] - log.mocap_pos[0, 0]
+    scale = np.linalg.norm(travelled) / np.linalg.norm(scenario.hand.approach)
+    assert 0.9 < scale < 1.1
+    assert np.allclose(
+        travelled / np.linalg.norm(travelled),
+        np.asarray(scenario.hand.approach) / np.linalg.norm(scenario.hand.approach),
+        atol=1e-6,
+    )
 
 
 def test_every_scenario_is_in_the_table(results: dict) -> None:

@@ -41,6 +41,19 @@ def test_defaults_fill_optional_sections() -> None:
     scenario = parse_scenario(payload, "x.toml")
     assert scenario.phases.hold_s == 2.0
     assert set(scenario.squeeze.degrees) == {"thumb", "index", "middle", "ring", "little"}
+    del payload["physics"]
+    scenario = parse_scenario(payload, "x.toml")
+    assert scenario.physics.timestep_s is None  # the model's own step
+    assert scenario.hand.approach == (0.0, 0.0, 0.0)
+
+
+def test_shipped_scenarios_step_at_5_ms_and_the_book_is_reached_for() -> None:
+    for path in [*scenario_files(SCENARIOS_DIR), *scenario_files(SCENARIOS_DIR / "paper")]:
+        assert load_scenario(path).physics.timestep_s == pytest.approx(0.005)
+    reach = load_scenario(SCENARIOS_DIR / "extension.toml").hand
+    paper = load_scenario(SCENARIOS_DIR / "paper" / "extension.toml").hand
+    assert reach == paper  # the estimator run reaches exactly as the reference run does
+    assert 0.02 < sum(v * v for v in reach.approach) ** 0.5 < 0.05
 
 
 def _mutate(path: tuple[str, ...], value: object) -> dict:
@@ -78,6 +91,11 @@ _DELETE = object()
         (("squeeze", "pinky"), 5, r"\[squeeze\]\.pinky: unknown field"),
         (("success", "max_slip_mm"), float("nan"), r"\[success\]\.max_slip_mm: expected a finite"),
         (("grasp",), "juggle", r"grasp: 'juggle' is not one of"),
+        (("physics", "timestep_s"), 0.003, r"\[physics\]\.timestep_s: 0.003 s does not divide"),
+        (("physics", "timestep_s"), 0.02, r"\[physics\]\.timestep_s: must be at most"),
+        (("physics", "substeps"), 4, r"\[physics\]\.substeps: unknown field"),
+        (("hand", "approach"), [0.0, 0.3, 0.0], r"\[hand\]\.approach: 0.300 m is longer"),
+        (("hand", "approach_s"), -1, r"\[hand\]\.approach_s: must be at least 0"),
     ],
 )
 def test_malformed_fields_are_named(path, value, expected) -> None:

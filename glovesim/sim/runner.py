@@ -4,7 +4,9 @@ Phases (durations from the scenario's [phases]):
   settle   the object rests on its support; the hand waits open at the approach pose, holding
            the glove's first frame
   close    the glove signal closes the hand: each frame's angles become the actuator targets
-           at the frame's time (zero-order hold between frames, as a live glove would)
+           at the frame's time (zero-order hold between frames, as a live glove would); with a
+           [hand].approach the wrist starts that far short and arrives during its last
+           approach_s (a hand that reaches while it shapes the grasp)
   squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
            little past contact: a position servo pushes with kp x how far its target lies
            inside the object, so targets at the surface hold nothing)
@@ -105,6 +107,7 @@ class RunResult:
     wall_time_s: float
     steps: int
     setup_s: float = 0.0
+    timestep_s: float = 0.0
     phase_times: dict[str, float] = field(default_factory=dict)
     log: RunLog | None = None
     model: mujoco.MjModel | None = None
@@ -142,6 +145,7 @@ class RunResult:
             "setup_s": num(self.setup_s, 3),
             "loop_realtime_factor": num(self.loop_realtime_factor, 1),
             "steps": self.steps,
+            "timestep_s": self.timestep_s,
             "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
         }
 
@@ -252,6 +256,9 @@ def run_scenario(
     setup = setup or prepare_scenario(scenario)
     setup_s = time.perf_counter() - wall_start
     model = setup.model
+    if scenario.physics.timestep_s is not None:
+        # The scenario's step (a setup may be shared between runs: setting it is idempotent).
+        model.opt.timestep = scenario.physics.timestep_s
     if configure is not None:
         configure(model)
     data = mujoco.MjData(model)
@@ -292,7 +299,17 @@ def run_scenario(
     object_geom = model.geom_bodyid == object_id
     mocap = int(model.body_mocapid[model.body(MOCAP_BODY).id])
     hold_eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, OBJECT_HOLD)
+    # mocap_start: the approach pose, where the lift begins. With [hand].approach the wrist
+    # starts that far short of it and travels in during the last approach_s of the close.
     mocap_start = data.mocap_pos[mocap].copy()
+    approach = (setup.hand_length_m / NOMINAL_HAND_LENGTH_M) * np.asarray(scenario.hand.approach)
+    approach_s = min(scenario.hand.approach_s, close_s)
+    reaching = bool(np.any(approach))
+    if reaching:
+        root_adr = int(model.jnt_qposadr[model.body_jntadr[hand_root]])
+        data.mocap_pos[mocap] = mocap_start - approach
+        data.qpos[root_adr : root_adr + 3] -= approach
+        mujoco.mj_forward(model, data)
 
     logging = log_fps is not None and log_fps > 0
     log_time: list[float] = []
@@ -352,6 +369,12 @@ def run_scenario(
             reason = f"non-finite joint target at t={t:.3f} s"
             break
         actuators.apply_vector(data, command)
+        if reaching and phase in ("settle", "close"):
+            reach_start = starts["squeeze"] - approach_s
+            tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
+            data.mocap_pos[mocap] = mocap_start - approach * (1.0 - _minimum_jerk(tau))
+        elif reaching and phase == "squeeze":
+            data.mocap_pos[mocap] = mocap_start
         if phase in ("release", "lift", "hold") and not released:
             released = True
             if hold_eq >= 0:
@@ -441,6 +464,7 @@ def run_scenario(
         wall_time_s=wall,
         steps=steps_done,
         setup_s=setup_s,
+        timestep_s=float(dt),
         phase_times=starts,
         log=log,
         model=model,

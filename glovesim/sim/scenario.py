@@ -13,6 +13,7 @@ Sections (scenarios/power.toml is a commented example):
   [phases]             settle, squeeze, release, lift and hold timings
   [squeeze]            degrees added to flexion targets after closing (a grasp past contact)
   [success]            the criteria
+  [physics]            optional: the simulation step for this run (default: the model's 2 ms)
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ __all__ = [
     "HandSection",
     "ObjectSection",
     "PhaseSection",
+    "PhysicsSection",
     "Scenario",
     "SourceSection",
     "SqueezeSection",
@@ -61,11 +63,17 @@ class ObjectSection:
 class HandSection:
     """offset: wrist position minus object centre, world axes, m, for the nominal hand; it is
     scaled with the hand. euler: the hand's orientation in the world, xyz degrees.
-    length_mm: hand length (wrist crease to middle fingertip); None = the subject's own."""
+    length_mm: hand length (wrist crease to middle fingertip); None = the subject's own.
+    approach: the reach's last stretch, world axes, m (nominal hand; scaled with it): the
+    wrist starts this far short of the approach pose and travels in along a minimum-jerk path
+    during the last approach_s seconds of the closing phase, as a reaching hand arrives while
+    it shapes the grasp. (0, 0, 0): the hand waits at the approach pose."""
 
     offset: tuple[float, float, float]
     euler: tuple[float, float, float]
     length_mm: float | None = None
+    approach: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    approach_s: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -129,6 +137,16 @@ class SuccessSection:
 
 
 @dataclass(frozen=True)
+class PhysicsSection:
+    """timestep_s: the physics step of `glovesim run`, s; None keeps the model's own (2 ms,
+    mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.runner.CONTROL_DT)
+    into whole steps. MuJoCo stiffens no contact beyond two steps (solref time constants below
+    2 x timestep are raised to it), so a longer step makes contacts and welds softer."""
+
+    timestep_s: float | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     grasp: str
@@ -141,6 +159,7 @@ class Scenario:
     squeeze: SqueezeSection
     success: SuccessSection
     description: str = ""
+    physics: PhysicsSection = field(default_factory=PhysicsSection)
 
     @property
     def pattern(self) -> str:
@@ -263,7 +282,11 @@ def _hand(sec: _Section) -> HandSection:
         offset=sec.vector("offset", _REQUIRED),
         euler=sec.vector("euler", _REQUIRED),
         length_mm=length_mm,
+        approach=sec.vector("approach", (0.0, 0.0, 0.0)),
+        approach_s=sec.number("approach_s", 0.5, low=0.0, high=10.0),
     )
+    if math.hypot(*result.approach) > 0.2:
+        raise sec.error("approach", f"{math.hypot(*result.approach):.3f} m is longer than 0.2 m")
     sec.finish()
     return result
 
@@ -356,6 +379,24 @@ def _success(sec: _Section) -> SuccessSection:
     return result
 
 
+# The control period of the runner (glovesim.sim.runner.CONTROL_DT, the DG5's 100 Hz).
+_CONTROL_DT = 0.01
+
+
+def _physics(sec: _Section) -> PhysicsSection:
+    timestep = sec.number("timestep_s", None, low=0.0005, high=0.005)
+    if timestep is not None:
+        steps = _CONTROL_DT / timestep
+        if abs(steps - round(steps)) > 1e-6:
+            raise sec.error(
+                "timestep_s",
+                f"{timestep} s does not divide the {_CONTROL_DT * 1000:.0f} ms control period "
+                "into whole steps (e.g. 0.002, 0.0025, 0.005)",
+            )
+    sec.finish()
+    return PhysicsSection(timestep_s=timestep)
+
+
 def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None) -> Scenario:
     """Validate an already-parsed TOML document (`where` names it in errors)."""
     from glovesim.subjects import ADL_GRASPS
@@ -366,7 +407,7 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
     description = top.string("description", "")
     sections: dict[str, _Section] = {}
     for key in (
-        "object", "hand", "source", "estimator", "phases", "squeeze", "success",
+        "object", "hand", "source", "estimator", "phases", "squeeze", "success", "physics",
     ):  # fmt: skip
         top.used.add(key)
         if key in payload:
@@ -404,6 +445,7 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
         squeeze=_squeeze(sections["squeeze"]),
         success=_success(sections["success"]),
         description=description,
+        physics=_physics(sections["physics"]),
     )
 
 

@@ -1,7 +1,8 @@
 <mujoco model="book">
   <!--
-    Extension grasp: a pocket dictionary, 80 x 100 x 48 mm (250 g): thumb on one cover, flat
-    fingers on the other.
+    Extension grasp: a hardback, 100 x 80 x 36 mm (250 g), taken by its top edge:
+    the thumb pad on the near cover, the four finger pads on the far one (box axes: x through
+    the covers, y across the spine, z up the page).
   -->
   <default>
     <default class="object">
@@ -19,7 +20,7 @@
   <worldbody>
     <body name="object">
       <freejoint name="object"/>
-      <geom name="book" class="object" type="box" size="0.04 0.05 0.024" mass="0.25"/>
+      <geom name="book" class="object" type="box" size="0.018 0.04 0.05" mass="0.25"/>
       <site name="object" type="sphere" size="0.004" rgba="1 1 0 1" group="4"/>
     </body>
   </worldbody>
