@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import mujoco
 import numpy as np
@@ -10,6 +13,7 @@ import pytest
 
 from glovesim.errors import SimulationError
 from glovesim.joints import JOINT_NAMES
+from glovesim.paths import PROJECT_ROOT
 from glovesim.sim.hand import (
     NOMINAL_HAND_LENGTH_M,
     HandActuators,
@@ -133,3 +137,15 @@ def test_held_object_stays_put_until_released() -> None:
     data.eq_active[mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_EQUALITY, "object_hold")] = 0
     mujoco.mj_step(scene, data, nstep=100)
     assert data.body("object").xpos[2] < start[2] - 0.01
+
+
+def test_an_unusable_mujoco_gl_is_a_user_error():
+    result = subprocess.run(
+        [sys.executable, "-m", "glovesim", "run", "scenarios/power.toml"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MUJOCO_GL": "bogus"},
+        cwd=PROJECT_ROOT,
+    )
+    assert result.returncode == 2
+    assert "MUJOCO_GL" in result.stderr and "Traceback" not in result.stderr

@@ -5,6 +5,16 @@ Importing glovesim.sim imports MuJoCo; the estimator and the glove code never do
 
 from __future__ import annotations
 
+from glovesim.errors import SimulationError
+
+try:
+    import mujoco  # noqa: F401
+except RuntimeError as error:  # MuJoCo checks MUJOCO_GL when it is imported
+    raise SimulationError(
+        f"cannot load MuJoCo: {error} (use MUJOCO_GL=egl for offscreen rendering on the CPU, "
+        "or unset it)"
+    ) from None
+
 from glovesim.sim.hand import (
     NOMINAL_HAND_LENGTH_M,
     OBJECTS,
