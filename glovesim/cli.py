@@ -53,57 +53,85 @@ def _calibrate_arguments(parser: argparse.ArgumentParser) -> None:
         "--method", default="paper", help=f"estimator to calibrate (default: paper). {methods}"
     )
     parser.add_argument(
-        "--points", type=int, default=50, metavar="N",
+        "--points",
+        type=int,
+        default=50,
+        metavar="N",
         help="points of normalised time per pattern (default 50)",
     )
     parser.add_argument(
-        "--dip-ratio", default="0.6666666666666666", metavar="fit|VALUE",
+        "--dip-ratio",
+        default="0.6666666666666666",
+        metavar="fit|VALUE",
         help="j1 = k * j2: a fixed k (default 2/3, the paper) or 'fit' per pattern and finger",
     )
     parser.add_argument(
-        "--ridge", type=float, default=0.0, metavar="LAMBDA",
+        "--ridge",
+        type=float,
+        default=0.0,
+        metavar="LAMBDA",
         help="add LAMBDA*I to each covariance before inverting (default 0: the paper's "
         "pseudo-inverse)",
     )
     parser.add_argument(
-        "--angles", metavar="REFERENCE.csv",
+        "--angles",
+        metavar="REFERENCE.csv",
         help="reference angles recorded separately from the sensors: trials are paired per "
         "pattern in file order and aligned by normalised time, as in the paper",
     )
     parser.add_argument(
-        "--patterns", metavar="P1,P2,...",
+        "--patterns",
+        metavar="P1,P2,...",
         help="calibrate only these patterns (default: every pattern in the file)",
     )
     parser.add_argument(
-        "--clamp", choices=("global", "pattern", "none"), default="global",
+        "--clamp",
+        choices=("global", "pattern", "none"),
+        default="global",
         help="sensor values outside the calibrated range: clamped to the whole set's range plus "
         "5%% (global, default), each pattern's formulas to that pattern's own range (pattern), "
         "or not at all, the paper as printed (none)",
     )
     parser.add_argument(
-        "--align", choices=("trial", "motion"), default="trial",
+        "--align",
+        choices=("trial", "motion"),
+        default="trial",
         help="with --angles: pair trials by normalised time over the whole trial (trial, the "
         "paper's) or also line up motion onset and closure (motion)",
     )
     live = parser.add_argument_group("live calibration with a glove (--live)")
     live.add_argument(
-        "--live", action="store_true",
+        "--live",
+        action="store_true",
         help="guided calibration at the terminal with a DG5 on the hand (no CALIBRATION.csv)",
     )
     _glove_arguments(live)
     live.add_argument(
-        "--reference", metavar="FILE.csv",
+        "--reference",
+        metavar="FILE.csv",
         help="reference angle trials per pattern (a many-sensor glove recording); default: "
         "the average synthetic subject",
     )
-    live.add_argument("--trials", type=int, default=3, metavar="K",
-                      help="trials per pattern (default 3)")
-    live.add_argument("--yes", action="store_true",
-                      help="no prompts: timed trials, unusable ones redone automatically")
-    live.add_argument("--trial-seconds", type=float, default=2.5, metavar="S",
-                      help="length of a timed trial with --yes (default 2.5)")
-    live.add_argument("--save-trials", metavar="TRIALS.csv",
-                      help="also write the paired live trials (sensors + reference angles)")
+    live.add_argument(
+        "--trials", type=int, default=3, metavar="K", help="trials per pattern (default 3)"
+    )
+    live.add_argument(
+        "--yes",
+        action="store_true",
+        help="no prompts: timed trials, unusable ones redone automatically",
+    )
+    live.add_argument(
+        "--trial-seconds",
+        type=float,
+        default=2.5,
+        metavar="S",
+        help="length of a timed trial with --yes (default 2.5)",
+    )
+    live.add_argument(
+        "--save-trials",
+        metavar="TRIALS.csv",
+        help="also write the paired live trials (sensors + reference angles)",
+    )
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -157,7 +185,10 @@ def _score_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("reference_csv", metavar="REFERENCE.csv")
     parser.add_argument("estimate_csv", metavar="ESTIMATE.csv")
     parser.add_argument(
-        "--final", type=float, default=None, metavar="FRACTION",
+        "--final",
+        type=float,
+        default=None,
+        metavar="FRACTION",
         help="score only the last FRACTION of each trial's normalised time (0.1: the held grasp)",
     )
     parser.add_argument("--json", action="store_true", help="print the table as JSON")
@@ -181,40 +212,65 @@ def _sensor_model_arguments(parser: argparse.ArgumentParser) -> None:
     from glovesim.glove.sensor_model import EFFECTS
 
     parser.add_argument(
-        "--sensor-model", default="default", choices=("default", "ideal"),
+        "--sensor-model",
+        default="default",
+        choices=("default", "ideal"),
         help="the synthetic DG5: default (every effect on, realistic) or ideal (a noiseless "
         "linear sensor of the joint under the strip)",
     )
     parser.add_argument(
-        "--without", default=None, metavar="EFFECT[,EFFECT...]",
+        "--without",
+        default=None,
+        metavar="EFFECT[,EFFECT...]",
         help=f"turn these sensor effects off: {', '.join(EFFECTS)}",
     )
 
 
 def _synth_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", required=True, metavar="OUT.csv")
-    parser.add_argument("--subjects", type=int, default=10, metavar="N",
-                        help="synthetic subjects s01..sN (default 10)")
-    parser.add_argument("--average-subject", action="store_true",
-                        help="one subject, the population mean ('avg'), instead of --subjects")
-    parser.add_argument("--trials", type=int, default=6, metavar="K",
-                        help="trials per subject and pattern (default 6)")
     parser.add_argument(
-        "--patterns", default="calibration", metavar="SET|P1,P2,...",
+        "--subjects",
+        type=int,
+        default=10,
+        metavar="N",
+        help="synthetic subjects s01..sN (default 10)",
+    )
+    parser.add_argument(
+        "--average-subject",
+        action="store_true",
+        help="one subject, the population mean ('avg'), instead of --subjects",
+    )
+    parser.add_argument(
+        "--trials",
+        type=int,
+        default=6,
+        metavar="K",
+        help="trials per subject and pattern (default 6)",
+    )
+    parser.add_argument(
+        "--patterns",
+        default="calibration",
+        metavar="SET|P1,P2,...",
         help="calibration (cylindrical, spherical, tip: the paper's three), calibration4 (+ "
         "parallel_extension), adl (power, precision, lateral, extension, tripod), all "
         "(calibration + adl), or a comma list (default: calibration)",
     )
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="default 0")
     parser.add_argument(
-        "--separate", default=None, metavar="ANGLES_OUT.csv",
+        "--separate",
+        default=None,
+        metavar="ANGLES_OUT.csv",
         help="the paper's protocol: OUT.csv gets the DG5 values only, ANGLES_OUT.csv the "
         "reference angles of a separate session (pair them with calibrate --angles)",
     )
-    parser.add_argument("--no-angles", action="store_true",
-                        help="write the sensor columns only (a plain glove recording)")
-    parser.add_argument("--rate", type=float, default=100.0, metavar="HZ",
-                        help="glove sample rate (default 100)")
+    parser.add_argument(
+        "--no-angles",
+        action="store_true",
+        help="write the sensor columns only (a plain glove recording)",
+    )
+    parser.add_argument(
+        "--rate", type=float, default=100.0, metavar="HZ", help="glove sample rate (default 100)"
+    )
     _sensor_model_arguments(parser)
 
 
@@ -241,13 +297,22 @@ def _synth(args: argparse.Namespace) -> int:
 
 
 def _sense_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("reference_csv", metavar="REFERENCE.csv",
-                        help="a recording with angle columns and no sensor columns")
-    parser.add_argument("-o", "--output", required=True, metavar="WITH_SENSORS.csv")
-    parser.add_argument("--seed", type=int, default=0, metavar="N",
-                        help="draws the glove unit and its noise (default 0)")
     parser.add_argument(
-        "--keep-times", action="store_true",
+        "reference_csv",
+        metavar="REFERENCE.csv",
+        help="a recording with angle columns and no sensor columns",
+    )
+    parser.add_argument("-o", "--output", required=True, metavar="WITH_SENSORS.csv")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="N",
+        help="draws the glove unit and its noise (default 0)",
+    )
+    parser.add_argument(
+        "--keep-times",
+        action="store_true",
         help="sample at the file's own time stamps (keeps extra columns) instead of the "
         "glove's jittered clock",
     )
@@ -279,33 +344,62 @@ def _names(text: str | None) -> list[str] | None:
 
 
 def _experiment_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("-o", "--output", required=True, metavar="OUTDIR",
-                        help="directory for table.md, table.csv, heatmap.png, summary.json")
-    parser.add_argument("--subjects", type=int, default=10, metavar="N",
-                        help="synthetic subjects (default 10)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S",
-                        help="seeds the subjects, their gloves and trials (default 0)")
-    parser.add_argument("--trials", type=int, default=4, metavar="K",
-                        help="synthetic trials per subject and pattern (default 4)")
-    parser.add_argument("--methods", default="paper,synergy", metavar="M1,M2,...",
-                        help="estimators to compare, side by side (default paper,synergy)")
     parser.add_argument(
-        "--protocol", default="both", choices=("per-subject", "cross-subject", "both"),
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUTDIR",
+        help="directory for table.md, table.csv, heatmap.png, summary.json",
+    )
+    parser.add_argument(
+        "--subjects", type=int, default=10, metavar="N", help="synthetic subjects (default 10)"
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seeds the subjects, their gloves and trials (default 0)",
+    )
+    parser.add_argument(
+        "--trials",
+        type=int,
+        default=4,
+        metavar="K",
+        help="synthetic trials per subject and pattern (default 4)",
+    )
+    parser.add_argument(
+        "--methods",
+        default="paper,synergy",
+        metavar="M1,M2,...",
+        help="estimators to compare, side by side (default paper,synergy)",
+    )
+    parser.add_argument(
+        "--protocol",
+        default="both",
+        choices=("per-subject", "cross-subject", "both"),
         help="calibrate on the subject's own trials, on the other subjects' trials (the "
         "paper's average user), or both (default)",
     )
     parser.add_argument(
-        "--reference", nargs="+", default=None, metavar="FILE.csv",
+        "--reference",
+        nargs="+",
+        default=None,
+        metavar="FILE.csv",
         help="reference recordings (angles only, one file per subject) instead of synthetic "
         "subjects; the DG5 model adds the sensors",
     )
     parser.add_argument(
-        "--calibrate-on", default=None, metavar="P1,P2,...",
+        "--calibrate-on",
+        default=None,
+        metavar="P1,P2,...",
         help="patterns to calibrate on (default for synthetic subjects: the representative "
         "patterns; required with --reference)",
     )
     parser.add_argument(
-        "--test-on", default=None, metavar="P1,P2,...",
+        "--test-on",
+        default=None,
+        metavar="P1,P2,...",
         help="patterns to test (default: the five ADL grasps; with --reference, every pattern "
         "not calibrated on). A pattern in both lists has its trials split in halves",
     )
@@ -341,23 +435,39 @@ def _experiment(args: argparse.Namespace) -> int:
 
 def _glove_arguments(parser: argparse._ActionsContainer, *, mode: bool = False) -> None:
     parser.add_argument(
-        "--port", metavar="PORT",
+        "--port",
+        metavar="PORT",
         help="serial port of the DG5 (/dev/ttyUSB0, COM3, an emulator's pty); 'auto' or "
         "omitted: look for it",
     )
     parser.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
     parser.add_argument(
-        "--channels", metavar="MAP",
+        "--channels",
+        metavar="MAP",
         help="wire channel of each finger, thumb first ('0,1,2,3,4', the default, or "
         "'thumb=4,index=3,...'): the DG5 does not document its order",
     )
-    parser.add_argument("--hand", choices=("right", "left"), default="right",
-                        help="which hand the glove is for (default right)")
-    parser.add_argument("--timeout", type=float, default=2.0, metavar="S",
-                        help="give up after S seconds without a frame (default 2)")
+    parser.add_argument(
+        "--hand",
+        choices=("right", "left"),
+        default="right",
+        help="which hand the glove is for (default right)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="give up after S seconds without a frame (default 2)",
+    )
     if mode:
-        parser.add_argument("--mode", type=int, default=5, choices=(1, 3, 5),
-                            help="streaming mode (default 5: fingers only)")
+        parser.add_argument(
+            "--mode",
+            type=int,
+            default=5,
+            choices=(1, 3, 5),
+            help="streaming mode (default 5: fingers only)",
+        )
 
 
 def _reader_settings(args: argparse.Namespace, mode: int = 5):  # -> ReaderSettings
@@ -403,25 +513,33 @@ def _calibrate_live(args: argparse.Namespace) -> int:
 
 def _emulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--source", default="synthetic", metavar="synthetic|FILE.csv",
+        "--source",
+        default="synthetic",
+        metavar="synthetic|FILE.csv",
         help="what the glove streams: an average synthetic subject looping over the patterns "
         "(default), or the sensor columns of a recording, row by row, looping",
     )
-    parser.add_argument("--rate", type=float, default=100.0, metavar="HZ",
-                        help="frames per second (default 100)")
     parser.add_argument(
-        "--faults", metavar="SPEC",
+        "--rate", type=float, default=100.0, metavar="HZ", help="frames per second (default 100)"
+    )
+    parser.add_argument(
+        "--faults",
+        metavar="SPEC",
         help="fault injection, e.g. 'garbage=0.01,crc=0.01,drop=0.001,stall=5@2,"
         "disconnect=10@1.5' (probabilities per packet; T@D: at T s of streaming, for D s; "
         "seed=N); see docs/glove.md",
     )
     parser.add_argument(
-        "--link", metavar="PATH",
+        "--link",
+        metavar="PATH",
         help="also make PATH a symlink to the pty; it vanishes and returns with a disconnect",
     )
-    parser.add_argument("--channels", metavar="MAP", default="0,1,2,3,4",
-                        help="wire channel of each finger, thumb first (emulate a glove wired "
-                        "differently)")
+    parser.add_argument(
+        "--channels",
+        metavar="MAP",
+        default="0,1,2,3,4",
+        help="wire channel of each finger, thumb first (emulate a glove wired differently)",
+    )
     parser.add_argument("--device-id", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic source")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
@@ -448,8 +566,12 @@ def _emulate(args: argparse.Namespace) -> int:
 def _record_arguments(parser: argparse.ArgumentParser) -> None:
     _glove_arguments(parser, mode=True)
     parser.add_argument("-o", "--output", required=True, metavar="SESSION.csv")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="seconds of glove time to record (default: until Ctrl-C)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="seconds of glove time to record (default: until Ctrl-C)",
+    )
     parser.add_argument("--trial", default="session", help="trial name (default 'session')")
     parser.add_argument("--pattern", default="", help="pattern performed, if any")
     parser.add_argument("--force", action="store_true", help="overwrite SESSION.csv")
@@ -477,10 +599,17 @@ def _teleop_arguments(parser: argparse.ArgumentParser) -> None:
     _glove_arguments(parser, mode=True)
     parser.add_argument("--calibration", required=True, metavar="CALIB.json")
     parser.add_argument("--scenario", metavar="FILE.toml", help="a grasp scenario (object)")
-    parser.add_argument("--headless", action="store_true",
-                        help="no viewer (also the case without DISPLAY / WAYLAND_DISPLAY)")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="stop after S seconds (default: until Ctrl-C or the viewer closes)")
+    parser.add_argument(
+        "--headless",
+        action="store_true",
+        help="no viewer (also the case without DISPLAY / WAYLAND_DISPLAY)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S seconds (default: until Ctrl-C or the viewer closes)",
+    )
 
 
 def _teleop(args: argparse.Namespace) -> int:
@@ -508,7 +637,8 @@ def _run_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument(
-        "--render", metavar="PICTURE.png|VIDEO.mp4",
+        "--render",
+        metavar="PICTURE.png|VIDEO.mp4",
         help="write a picture of the held grasp or a video of the run (one scenario only)",
     )
 
@@ -537,19 +667,43 @@ COMMANDS: list[Command] = [
     Command("calibrate", "fit an estimator to a calibration set", _calibrate_arguments, _calibrate),
     Command("estimate", "estimate joint angles from sensor values", _estimate_arguments, _estimate),
     Command("score", "joint-angle error table (the paper's Table I)", _score_arguments, _score),
-    Command("synth", "synthetic subjects wearing a synthetic DG5: calibration and test sets",
-            _synth_arguments, _synth),
-    Command("sense", "add the DG5 values a cheap glove would report to an angles-only recording",
-            _sense_arguments, _sense),
-    Command("experiment", "the paper's experiment end to end: Table I for several estimators",
-            _experiment_arguments, _experiment),
-    Command("emulate", "an emulated DG5 glove on a pseudo-terminal (with fault injection)",
-            _emulate_arguments, _emulate),
-    Command("record", "record a live glove to an interchange CSV, flushed frame by frame",
-            _record_arguments, _record),
+    Command(
+        "synth",
+        "synthetic subjects wearing a synthetic DG5: calibration and test sets",
+        _synth_arguments,
+        _synth,
+    ),
+    Command(
+        "sense",
+        "add the DG5 values a cheap glove would report to an angles-only recording",
+        _sense_arguments,
+        _sense,
+    ),
+    Command(
+        "experiment",
+        "the paper's experiment end to end: Table I for several estimators",
+        _experiment_arguments,
+        _experiment,
+    ),
+    Command(
+        "emulate",
+        "an emulated DG5 glove on a pseudo-terminal (with fault injection)",
+        _emulate_arguments,
+        _emulate,
+    ),
+    Command(
+        "record",
+        "record a live glove to an interchange CSV, flushed frame by frame",
+        _record_arguments,
+        _record,
+    ),
     Command("teleop", "drive the MuJoCo hand live from the glove", _teleop_arguments, _teleop),
-    Command("run", "run grasp scenarios headless: success, lift, slip, penetration",
-            _run_arguments, _run),
+    Command(
+        "run",
+        "run grasp scenarios headless: success, lift, slip, penetration",
+        _run_arguments,
+        _run,
+    ),
 ]
 
 
