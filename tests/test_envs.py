@@ -50,7 +50,10 @@ def test_check_env_passes() -> None:
 def test_metadata_matches_the_control_period(power: GraspEnv) -> None:
     assert power.metadata["render_modes"] == ["rgb_array"]
     assert power.metadata["render_fps"] == round(1.0 / power.dt)
-    assert GraspEnv("power", frame_skip=5).metadata["render_fps"] == 100
+    assert power.frame_skip * power.model.opt.timestep == pytest.approx(0.02)
+    assert GraspEnv("power", frame_skip=1).metadata["render_fps"] == round(
+        1.0 / power.model.opt.timestep
+    )
 
 
 def test_same_seed_same_observation(power: GraspEnv) -> None:

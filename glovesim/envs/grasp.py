@@ -61,6 +61,7 @@ from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.hand import (
     MOCAP_BODY,
+    NOMINAL_HAND_LENGTH_M,
     OBJECT_BODY,
     OBJECT_HOLD,
     HandActuators,
@@ -95,8 +96,8 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
     """One grasp scenario as an episodic task (see the module docstring).
 
     scenario: a grasp name ("power": scenarios/power.toml), a scenario file, or a Scenario.
-    frame_skip: physics steps per environment step (the control period is frame_skip times
-        the model's 2 ms timestep: 10 -> 20 ms, 50 Hz).
+    frame_skip: physics steps per environment step; by default those of a 20 ms control period
+        (50 Hz) at the scenario's physics step ([physics] timestep_s, else the model's 2 ms).
     approach_jitter_m: the wrist's start is shifted by up to this much on each axis.
     subjects: 0 keeps the scenario's subject; N > 0 draws, at each reset, synthetic subject
         sNN (1..N) and the seed of their population and trial from `np_random`, so hand size,
@@ -109,7 +110,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         self,
         scenario: str | Path | Scenario = "power",
         *,
-        frame_skip: int = 10,
+        frame_skip: int | None = None,
         approach_jitter_m: float = 0.003,
         subjects: int = 0,
         render_mode: str | None = None,
@@ -118,7 +119,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        if frame_skip < 1:
+        if frame_skip is not None and frame_skip < 1:
             raise ValueError(f"frame_skip must be at least 1, got {frame_skip}")
         if not (math.isfinite(approach_jitter_m) and 0.0 <= approach_jitter_m <= 0.02):
             raise ValueError(f"approach_jitter_m must lie in 0..0.02 m, got {approach_jitter_m}")
@@ -129,12 +130,13 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.width = width
         self.height = height
-        self.frame_skip = frame_skip
         self.approach_jitter_m = approach_jitter_m
+        self._requested_frame_skip = frame_skip
         self._renderer: Any = None
         self._view: Any = None
         self._load(self.scenario.source)
-        self.dt = frame_skip * float(self.model.opt.timestep)
+        timestep = float(self.model.opt.timestep)
+        self.dt = self.frame_skip * timestep
         # The wrist command and the penetration check run once per control tick of the runner
         # (CONTROL_DT), the physics steps between inside MuJoCo, so a policy sees the same
         # physics as `glovesim run`.
@@ -162,6 +164,11 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         # supplies the subject, so it is read as a reference source.
         source = dataclasses.replace(source, kind="reference", file=None, trial=None)
         setup = prepare_scenario(dataclasses.replace(self.scenario, source=source))
+        if self.scenario.physics.timestep_s is not None:
+            setup.model.opt.timestep = self.scenario.physics.timestep_s  # as `glovesim run`
+        timestep = float(setup.model.opt.timestep)
+        requested = self._requested_frame_skip
+        self.frame_skip = max(1, round(0.02 / timestep)) if requested is None else requested
         if setup.frames.reference is None:
             raise SimulationError(f"{self.scenario.name}: the source has no reference angles")
         if self._renderer is not None:
@@ -172,6 +179,11 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         self.data = mujoco.MjData(self.model)
         self._reference_t = np.asarray(setup.frames.t, dtype=float)
         self._reference = np.asarray(setup.frames.reference, dtype=float)
+        # [hand].approach: the wrist starts short of its pose and arrives while the hand
+        # closes, ending when the glove's trial does (as the runner does).
+        hand_scale = setup.hand_length_m / NOMINAL_HAND_LENGTH_M
+        self._approach = hand_scale * np.asarray(self.scenario.hand.approach, dtype=float)
+        self._approach_s = min(self.scenario.hand.approach_s, float(self._reference_t[-1]))
         self._squeeze = np.zeros(len(JOINT_NAMES))
         for finger in FINGERS:
             for joint in flexion_joints(finger):
@@ -330,9 +342,9 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
     def _reset_state(self, jitter: np.ndarray | None = None) -> None:
         model, data = self.model, self.data
         mujoco.mj_resetData(model, data)
-        if jitter is not None:
-            data.mocap_pos[self._mocap] += jitter
-            data.qpos[self._hand_root_qpos : self._hand_root_qpos + 3] += jitter
+        shift = -self._approach if jitter is None else jitter - self._approach
+        data.mocap_pos[self._mocap] += shift
+        data.qpos[self._hand_root_qpos : self._hand_root_qpos + 3] += shift
         open_posture = self._reference[0]
         hand_qpos(model, data.qpos, dict(zip(JOINT_NAMES, open_posture, strict=True)))
         self.actuators.apply_vector(data, open_posture)
@@ -343,7 +355,8 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
             mujoco.mj_step(model, data)
         if int(data.warning.number.sum()) > self._warnings or not np.all(np.isfinite(data.qpos)):
             raise SimulationError(f"{self.scenario.name}: the scene is unstable while settling")
-        self._mocap_start = data.mocap_pos[self._mocap].copy()
+        # Where the lift begins: the (jittered) approach pose, the reach completed.
+        self._mocap_start = data.mocap_pos[self._mocap] + self._approach
         self._object_start_z = float(data.xpos[self._object][2])
         self._time = 0.0
         self._steps = 0
@@ -362,6 +375,12 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
             self._released = True
             if self._hold_eq >= 0:
                 data.eq_active[self._hold_eq] = 0
+        if phase == "close" and self._approach.any():
+            reach_end = float(self._reference_t[-1])
+            tau = 1.0 - (reach_end - t) / self._approach_s if self._approach_s > 0 else 1.0
+            data.mocap_pos[self._mocap] = self._mocap_start - self._approach * (
+                1.0 - _minimum_jerk(tau)
+            )
         if phase in ("lift", "hold"):
             if self._lift_start_rel is None:
                 self._lift_start_rel = self._object_in_palm()
