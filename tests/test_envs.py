@@ -114,6 +114,14 @@ def test_reference_posture_lifts_and_holds_the_object(power: GraspEnv) -> None:
     assert 1.5 < total <= 2.0 + 1e-9
 
 
+@pytest.mark.parametrize("grasp", ["precision", "lateral", "extension", "tripod"])
+def test_every_grasp_succeeds_from_the_reference_posture(grasp: str) -> None:
+    env = GraspEnv(grasp)
+    env.reset(seed=1)
+    _, info, _ = _scripted_episode(env, env.reference_angles)
+    assert info["success"], info["reason"]
+
+
 def test_an_open_hand_does_not_lift_the_object(power: GraspEnv) -> None:
     power.reset(seed=0)
     open_posture = power.reference_angles(0.0)

@@ -363,6 +363,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = False
         self._released = False
         self._lift_start_rel: np.ndarray | None = None
+        self._lift_start_z = 0.0
         self._max_penetration = 0.0
         self._view = None
 
@@ -384,6 +385,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         if phase in ("lift", "hold"):
             if self._lift_start_rel is None:
                 self._lift_start_rel = self._object_in_palm()
+                self._lift_start_z = float(self.data.xpos[self._object][2])
             phases = self.scenario.phases
             rise = phases.lift_m * _minimum_jerk((t - self._phase_start["lift"]) / phases.lift_s)
             data.mocap_pos[self._mocap] = self._mocap_start + np.array([0.0, 0.0, rise])
@@ -415,7 +417,10 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         return palm.T @ (self.data.xpos[self._object] - self.data.xpos[self._hand_root])
 
     def _rise(self) -> float:
-        return float(self.data.xpos[self._object][2]) - self._object_start_z
+        return self._lift_z() - self._object_start_z
+
+    def _lift_z(self) -> float:
+        return float(self.data.xpos[self._object][2])
 
     def _slip_mm(self) -> float:
         if self._lift_start_rel is None:
@@ -434,7 +439,9 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         problems = []
         if not self._hand_object_contacts().any():
             problems.append("the object is not touching the hand")
-        rise = self._rise()
+        # As `glovesim run`: the lift counts from where the object was when the lift began
+        # (a handed-over object settles into the grip when its support goes).
+        rise = 0.0 if self._lift_start_rel is None else self._lift_z() - self._lift_start_z
         if rise < criteria.min_lift_m:
             problems.append(f"lifted {rise * 100:.1f} cm < {criteria.min_lift_m * 100:.1f} cm")
         slip = self._slip_mm()
