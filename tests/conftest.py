@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import time
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -68,3 +71,14 @@ def make_calibration_set(
 @pytest.fixture
 def calibration_set() -> Recording:
     return make_calibration_set()
+
+
+def collect(reader: Any, seconds: float) -> list:
+    """Every sample a glove reader delivers within `seconds` (polling every 20 ms)."""
+    out = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sample = reader.poll(0.02)
+        if sample is not None:
+            out.append(sample)
+    return out

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import collect
 
 from glovesim.errors import GloveError, GloveTimeoutError
 from glovesim.glove.emulator import Emulator, FaultSpec, file_source, synthetic_source
@@ -20,16 +21,6 @@ RATE = 200.0
 @pytest.fixture(scope="module")
 def source() -> np.ndarray:
     return synthetic_source(RATE)
-
-
-def collect(reader, seconds):
-    out = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        sample = reader.poll(0.02)
-        if sample is not None:
-            out.append(sample)
-    return out
 
 
 def delivered_vs_valid(emu, samples, until):

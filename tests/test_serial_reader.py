@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import collect
 
 from glovesim.errors import GloveError, GlovePortError, GloveTimeoutError
 from glovesim.glove import dg5
@@ -34,16 +35,6 @@ def emulator(request):
     yield emu
     emu.close()
     emu.check()
-
-
-def collect(reader: GloveReader, seconds: float) -> list:
-    out = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        sample = reader.poll(0.02)
-        if sample is not None:
-            out.append(sample)
-    return out
 
 
 def test_streams_known_values_and_measures_the_rate(emulator):
