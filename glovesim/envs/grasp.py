@@ -67,17 +67,13 @@ from glovesim.sim.hand import (
     HandActuators,
     hand_qpos,
 )
+from glovesim.sim.runner import minimum_jerk
 from glovesim.sim.scenario import Scenario, SourceSection, load_scenario
 
 __all__ = ["EPISODE_PHASES", "GraspEnv"]
 
 EPISODE_PHASES: tuple[str, ...] = ("close", "release", "lift", "hold")
 _HAND_ROOT = "palm"
-
-
-def _minimum_jerk(tau: float) -> float:
-    tau = min(max(tau, 0.0), 1.0)
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 
 
 def _resolve_scenario(scenario: str | Path | Scenario) -> Scenario:
@@ -380,14 +376,14 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
             reach_end = float(self._reference_t[-1])
             tau = 1.0 - (reach_end - t) / self._approach_s if self._approach_s > 0 else 1.0
             data.mocap_pos[self._mocap] = self._mocap_start - self._approach * (
-                1.0 - _minimum_jerk(tau)
+                1.0 - minimum_jerk(tau)
             )
         if phase in ("lift", "hold"):
             if self._lift_start_rel is None:
                 self._lift_start_rel = self._object_in_palm()
                 self._lift_start_z = float(self.data.xpos[self._object][2])
             phases = self.scenario.phases
-            rise = phases.lift_m * _minimum_jerk((t - self._phase_start["lift"]) / phases.lift_s)
+            rise = phases.lift_m * minimum_jerk((t - self._phase_start["lift"]) / phases.lift_s)
             data.mocap_pos[self._mocap] = self._mocap_start + np.array([0.0, 0.0, rise])
         mujoco.mj_step(model, data, nstep=steps)
         self._time = t + steps * float(model.opt.timestep)

@@ -53,6 +53,7 @@ __all__ = [
     "RunResult",
     "ScenarioSetup",
     "format_table",
+    "minimum_jerk",
     "prepare_scenario",
     "render_result",
     "run_path",
@@ -206,7 +207,8 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     )
 
 
-def _minimum_jerk(tau: float) -> float:
+def minimum_jerk(tau: float) -> float:
+    """The minimum-jerk profile from 0 to 1 over tau in [0, 1]: wrist reaches and lifts."""
     tau = min(max(tau, 0.0), 1.0)
     return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 
@@ -372,7 +374,7 @@ def run_scenario(
         if reaching and phase in ("settle", "close"):
             reach_start = starts["squeeze"] - approach_s
             tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
-            data.mocap_pos[mocap] = mocap_start - approach * (1.0 - _minimum_jerk(tau))
+            data.mocap_pos[mocap] = mocap_start - approach * (1.0 - minimum_jerk(tau))
         elif reaching and phase == "squeeze":
             data.mocap_pos[mocap] = mocap_start
         if phase in ("release", "lift", "hold") and not released:
@@ -382,7 +384,7 @@ def run_scenario(
         if phase in ("lift", "hold"):
             if lift_start_obj is None:
                 lift_start_obj, lift_start_rel = _object_state(data, object_id, hand_root)
-            rise = phases.lift_m * _minimum_jerk((t - starts["lift"]) / phases.lift_s)
+            rise = phases.lift_m * minimum_jerk((t - starts["lift"]) / phases.lift_s)
             data.mocap_pos[mocap] = mocap_start + np.array([0.0, 0.0, rise])
 
         if logging and tick % log_every == 0:
