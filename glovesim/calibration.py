@@ -297,8 +297,6 @@ def calibrate_from_files(
     alignment: str = "trial",
 ) -> CalibrationSummary:
     """`glovesim calibrate`: read, (align), fit, save."""
-    if points < 2:
-        raise CalibrationError(f"--points must be at least 2, not {points}")
     if not math.isfinite(ridge) or ridge < 0:
         raise CalibrationError(f"--ridge must be a non-negative number, not {ridge}")
     if clamp not in CLAMP_MODES:

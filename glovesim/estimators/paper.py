@@ -187,7 +187,7 @@ class PaperEstimator(Estimator):
         if settings.points < 2:
             raise CalibrationError(f"--points must be at least 2, not {settings.points}")
         present = set(calibration_set.angle_names)
-        joints = _producible_joints(present, settings)
+        joints = _producible_joints(present)
         if not joints:
             raise CalibrationError(
                 f"{calibration_set.source}: no sensed-joint angle columns (such as index_pip) "
@@ -352,11 +352,6 @@ class PaperEstimator(Estimator):
             row[_CONSTANT] = coef[-1] + coef[:-1] @ c
         return row
 
-    def log_likelihoods(self, sensors: np.ndarray) -> np.ndarray:
-        """log L_p (eq. 5 in the log domain) for a batch, (N, P), after clamping."""
-        clamped, _ = self.clamp(np.asarray(sensors, dtype=float))
-        return self._evaluate_t(np.ascontiguousarray(clamped.T))[0].T
-
     def _features_t(self, sensors_t: np.ndarray) -> np.ndarray:
         """g(u) column-wise, (26, N), for sensors given column-wise, (5, N)."""
         count = sensors_t.shape[1]
@@ -496,17 +491,14 @@ def _softmax(log_l: list[float]) -> np.ndarray:
     return np.array([w / total for w in weights])
 
 
-def _producible_joints(present: set[str], settings: FitSettings) -> tuple[str, ...]:
+def _producible_joints(present: set[str]) -> tuple[str, ...]:
     """Joints the calibration can estimate: j2 (and j1 from it) where j2 is present, j3 and
-    abduction where present."""
+    abduction where present. (--dip-ratio fit without a j1 column fails in _fit_pattern.)"""
     joints = []
     for name in JOINT_NAMES:
-        finger = finger_of(name)
-        j1, j2, j3 = flexion_joints(finger)
-        if (
-            (name == j2 and j2 in present)
-            or (name == j1 and j2 in present and (settings.dip_ratio != "fit" or j1 in present))
-            or ((name == j3 or name in ABDUCTION_JOINTS) and name in present)
+        j1, j2, j3 = flexion_joints(finger_of(name))
+        if (name in (j1, j2) and j2 in present) or (
+            (name == j3 or name in ABDUCTION_JOINTS) and name in present
         ):
             joints.append(name)
     return tuple(joints)
