@@ -243,17 +243,26 @@ def synthetic_cohort(
             sensor_params=sensor_params,
             rate_hz=rate_hz,
         )
-        calib, tests = _split_patterns(recording, calibration, test, f"subject {name}")
-        cohort.append(
-            CohortSubject(
-                name=name,
-                calibration=_relabel(calib, name, "calibration"),
-                test=_relabel(tests, name, "test"),
-            )
-        )
+        cohort.append(_cohort_subject(name, recording, calibration, test, f"subject {name}"))
         if progress:
             progress(name)
     return cohort
+
+
+def _cohort_subject(
+    name: str,
+    recording: Recording,
+    calibrate_on: Sequence[str],
+    test_on: Sequence[str],
+    source: str,
+) -> CohortSubject:
+    """One subject's calibration and test rows, their trials renamed per session."""
+    calib, test = _split_patterns(recording, calibrate_on, test_on, source)
+    return CohortSubject(
+        name=name,
+        calibration=_relabel(calib, name, "calibration"),
+        test=_relabel(test, name, "test"),
+    )
 
 
 def _split_patterns(
@@ -333,14 +342,7 @@ def reference_cohort(
         names.add(name)
         sensed = sense_recording(recording, int(seeds[k]), sensor_params)
         sensed.source = str(path)
-        calib, test = _split_patterns(sensed, calibrate_on, tests, str(path))
-        cohort.append(
-            CohortSubject(
-                name=name,
-                calibration=_relabel(calib, name, "calibration"),
-                test=_relabel(test, name, "test"),
-            )
-        )
+        cohort.append(_cohort_subject(name, sensed, calibrate_on, tests, str(path)))
         if progress:
             progress(name)
     return cohort
