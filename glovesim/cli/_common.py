@@ -53,7 +53,6 @@ def sensor_model_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-
 def glove_arguments(parser: argparse._ActionsContainer, *, mode: bool = False) -> None:
     parser.add_argument(
         "--port",
