@@ -189,56 +189,56 @@
           </body>
         </body>
       </body>
-          <body name="index_proximal" pos="0.094 0.026 0" euler="0 0 4">
+          <body name="index_proximal" pos="0.094 0.026 0" euler="0 0 4" gravcomp="1">
             <joint name="index_abd" class="abd_index"/>
             <joint name="index_mcp" class="mcp"/>
             <geom name="index_proximal" class="phalanx" fromto="0 0 0 0.04 0 0" size="0.0085"/>
-            <body name="index_middle" pos="0.04 0 0">
+            <body name="index_middle" pos="0.04 0 0" gravcomp="1">
               <joint name="index_pip" class="pip"/>
               <geom name="index_middle" class="phalanx" fromto="0 0 0 0.024 0 0" size="0.008"/>
-              <body name="index_distal" pos="0.024 0 0">
+              <body name="index_distal" pos="0.024 0 0" gravcomp="1">
                 <joint name="index_dip" class="dip"/>
                 <geom name="index_distal" class="pad" fromto="0 0 0 0.0116 0 0" size="0.0074"/>
                 <site name="index_tip" class="tip" pos="0.0116 0 -0.0044"/>
               </body>
             </body>
           </body>
-          <body name="middle_proximal" pos="0.097 0.007 0" euler="0 0 0">
+          <body name="middle_proximal" pos="0.097 0.007 0" euler="0 0 0" gravcomp="1">
             <joint name="middle_abd" class="abd_middle"/>
             <joint name="middle_mcp" class="mcp"/>
             <geom name="middle_proximal" class="phalanx" fromto="0 0 0 0.045 0 0" size="0.0088"/>
-            <body name="middle_middle" pos="0.045 0 0">
+            <body name="middle_middle" pos="0.045 0 0" gravcomp="1">
               <joint name="middle_pip" class="pip"/>
               <geom name="middle_middle" class="phalanx" fromto="0 0 0 0.028 0 0" size="0.0082"/>
-              <body name="middle_distal" pos="0.028 0 0">
+              <body name="middle_distal" pos="0.028 0 0" gravcomp="1">
                 <joint name="middle_dip" class="dip"/>
                 <geom name="middle_distal" class="pad" fromto="0 0 0 0.0124 0 0" size="0.0076"/>
                 <site name="middle_tip" class="tip" pos="0.0124 0 -0.0046"/>
               </body>
             </body>
           </body>
-          <body name="ring_proximal" pos="0.092 -0.012 0" euler="0 0 -4">
+          <body name="ring_proximal" pos="0.092 -0.012 0" euler="0 0 -4" gravcomp="1">
             <joint name="ring_abd" class="abd_ring"/>
             <joint name="ring_mcp" class="mcp"/>
             <geom name="ring_proximal" class="phalanx" fromto="0 0 0 0.042 0 0" size="0.0082"/>
-            <body name="ring_middle" pos="0.042 0 0">
+            <body name="ring_middle" pos="0.042 0 0" gravcomp="1">
               <joint name="ring_pip" class="pip"/>
               <geom name="ring_middle" class="phalanx" fromto="0 0 0 0.026 0 0" size="0.0077"/>
-              <body name="ring_distal" pos="0.026 0 0">
+              <body name="ring_distal" pos="0.026 0 0" gravcomp="1">
                 <joint name="ring_dip" class="dip"/>
                 <geom name="ring_distal" class="pad" fromto="0 0 0 0.0119 0 0" size="0.0071"/>
                 <site name="ring_tip" class="tip" pos="0.0119 0 -0.0043"/>
               </body>
             </body>
           </body>
-          <body name="little_proximal" pos="0.083 -0.03 0" euler="0 0 -9">
+          <body name="little_proximal" pos="0.083 -0.03 0" euler="0 0 -9" gravcomp="1">
             <joint name="little_abd" class="abd_little"/>
             <joint name="little_mcp" class="mcp"/>
             <geom name="little_proximal" class="phalanx" fromto="0 0 0 0.033 0 0" size="0.0072"/>
-            <body name="little_middle" pos="0.033 0 0">
+            <body name="little_middle" pos="0.033 0 0" gravcomp="1">
               <joint name="little_pip" class="pip"/>
               <geom name="little_middle" class="phalanx" fromto="0 0 0 0.02 0 0" size="0.0067"/>
-              <body name="little_distal" pos="0.02 0 0">
+              <body name="little_distal" pos="0.02 0 0" gravcomp="1">
                 <joint name="little_dip" class="dip"/>
                 <geom name="little_distal" class="pad" fromto="0 0 0 0.0108 0 0" size="0.0062"/>
                 <site name="little_tip" class="tip" pos="0.0108 0 -0.0037"/>

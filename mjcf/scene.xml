@@ -27,8 +27,9 @@
 
   <default>
     <default class="furniture">
-      <!-- Wood: friction 0.5 against the objects standing on it. -->
-      <geom type="box" friction="0.5 0.005 0.0001" condim="3" material="table"/>
+      <!-- Wood: friction 0.5 against the objects standing on it and the hand (priority 2: the
+        table's friction rules its contacts, as the objects' rule theirs with the hand). -->
+      <geom type="box" friction="0.5 0.005 0.0001" condim="3" priority="2" material="table"/>
     </default>
   </default>
 

@@ -12,7 +12,9 @@ Sections (scenarios/power.toml is a commented example):
   [estimator]          for synthetic and recording sources: the method and its calibration
   [phases]             settle, squeeze, release, lift and hold timings
   [squeeze]            degrees added to flexion targets after closing (a grasp past contact)
-  [success]            the criteria
+  [grip]               the grip force controller (glovesim.sim.grip): margin, bounds, gain
+  [success]            the criteria: lift, slip and rotation from the release, required
+                       contacts during the hold, penetration, the disturbance test
   [physics]            optional: the simulation step for this run (default: the model's 2 ms)
 """
 
@@ -27,10 +29,13 @@ from typing import Any
 
 from glovesim.errors import ScenarioError
 from glovesim.joints import FINGERS
+from glovesim.sim.grip import GripSettings
 
 __all__ = [
+    "PLACEMENTS",
     "SOURCE_KINDS",
     "EstimatorSection",
+    "GripSection",
     "HandSection",
     "ObjectSection",
     "PhaseSection",
@@ -45,6 +50,9 @@ __all__ = [
 
 SOURCE_KINDS: tuple[str, ...] = ("reference", "synthetic", "recording")
 _SUPPORTS: tuple[str, ...] = ("table", "held")
+# How the wrist pose is found: solved per hand and grasp posture (glovesim.sim.placement), or
+# the [hand].offset as given (scaled with the hand).
+PLACEMENTS: tuple[str, ...] = ("solve", "offset")
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,9 @@ class ObjectSection:
 class HandSection:
     """offset: wrist position minus object centre, world axes, m, for the nominal hand; it is
     scaled with the hand. euler: the hand's orientation in the world, xyz degrees.
+    placement: "solve" (default): offset and euler are the nominal pose from which
+    glovesim.sim.placement solves the wrist pose for the subject's own hand and reference
+    grasp posture; "offset": the nominal pose as it is.
     length_mm: hand length (wrist crease to middle fingertip); None = the subject's own.
     approach: the reach's last stretch, world axes, m (nominal hand; scaled with it): the
     wrist starts this far short of the approach pose and travels in along a minimum-jerk path
@@ -74,6 +85,7 @@ class HandSection:
     length_mm: float | None = None
     approach: tuple[float, float, float] = (0.0, 0.0, 0.0)
     approach_s: float = 0.5
+    placement: str = "solve"
 
 
 @dataclass(frozen=True)
@@ -126,14 +138,32 @@ class SqueezeSection:
 
 
 @dataclass(frozen=True)
+class GripSection(GripSettings):
+    """The grip force controller's settings (glovesim.sim.grip.GripSettings), and `fingers`:
+    the fingers it drives (None: glovesim.sim.grip.GRIP_FINGERS of the grasp)."""
+
+    fingers: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
 class SuccessSection:
-    """min_lift_m: the object rose at least this much with the hand. max_slip_mm: it moved at
-    most this much relative to the palm from release to the end. max_penetration_mm: no contact
-    between object and hand was deeper than this."""
+    """min_lift_m: the object rose at least this much with the hand. max_slip_mm /
+    max_rotation_deg: it moved / turned at most this much relative to the palm from the release
+    to the end of the hold. max_penetration_mm: no contact between object and hand was deeper
+    than this. min_contact_fraction: the grasp's required contacts
+    (glovesim.sim.contacts.GRASP_REQUIREMENTS) were all there in at least this fraction of the
+    hold's control ticks. disturbance_s: the disturbance test after the hold, gravity turned
+    into each of six directions (+x, -x, +y, -y, +z, -z) for this long in turn (0: no test);
+    max_disturbance_mm: the object moved at most this much relative to the palm during it
+    (DexGraspNet's 2 cm) and still touches the hand at its end."""
 
     min_lift_m: float = 0.08
     max_slip_mm: float = 10.0
+    max_rotation_deg: float = 15.0
     max_penetration_mm: float = 2.0
+    min_contact_fraction: float = 0.9
+    disturbance_s: float = 0.25
+    max_disturbance_mm: float = 20.0
 
 
 @dataclass(frozen=True)
@@ -160,6 +190,7 @@ class Scenario:
     success: SuccessSection
     description: str = ""
     physics: PhysicsSection = field(default_factory=PhysicsSection)
+    grip: GripSection = field(default_factory=GripSection)
 
     @property
     def pattern(self) -> str:
@@ -284,6 +315,7 @@ def _hand(sec: _Section) -> HandSection:
         length_mm=length_mm,
         approach=sec.vector("approach", (0.0, 0.0, 0.0)),
         approach_s=sec.number("approach_s", 0.5, low=0.0, high=10.0),
+        placement=sec.string("placement", "solve", choices=PLACEMENTS),
     )
     if math.hypot(*result.approach) > 0.2:
         raise sec.error("approach", f"{math.hypot(*result.approach):.3f} m is longer than 0.2 m")
@@ -373,7 +405,38 @@ def _success(sec: _Section) -> SuccessSection:
     result = SuccessSection(
         min_lift_m=sec.number("min_lift_m", d.min_lift_m, low=0.0, high=1.0),
         max_slip_mm=sec.number("max_slip_mm", d.max_slip_mm, positive=True),
+        max_rotation_deg=sec.number("max_rotation_deg", d.max_rotation_deg, positive=True),
         max_penetration_mm=sec.number("max_penetration_mm", d.max_penetration_mm, positive=True),
+        min_contact_fraction=sec.number(
+            "min_contact_fraction", d.min_contact_fraction, low=0.0, high=1.0
+        ),
+        disturbance_s=sec.number("disturbance_s", d.disturbance_s, low=0.0, high=10.0),
+        max_disturbance_mm=sec.number("max_disturbance_mm", d.max_disturbance_mm, positive=True),
+    )
+    sec.finish()
+    return result
+
+
+def _grip(sec: _Section) -> GripSection:
+    d = GripSection()
+    fingers = sec._get("fingers", None)
+    if fingers is not None:
+        if (
+            not isinstance(fingers, list)
+            or not fingers
+            or any(f not in FINGERS for f in fingers)
+            or len(set(fingers)) != len(fingers)
+        ):
+            raise sec.error("fingers", f"expected distinct names of {', '.join(FINGERS)}")
+        fingers = tuple(fingers)
+    result = GripSection(
+        safety_margin=sec.number("safety_margin", d.safety_margin, low=1.0, high=20.0),
+        min_finger_n=sec.number("min_finger_n", d.min_finger_n, low=0.0, high=50.0),
+        max_squeeze_deg=sec.number("max_squeeze_deg", d.max_squeeze_deg, low=0.0, high=60.0),
+        max_backoff_deg=sec.number("max_backoff_deg", d.max_backoff_deg, low=0.0, high=60.0),
+        gain=sec.number("gain", d.gain, low=0.0, high=100.0),
+        close_rate_deg_s=sec.number("close_rate_deg_s", d.close_rate_deg_s, low=0.0, high=1000.0),
+        fingers=fingers,
     )
     sec.finish()
     return result
@@ -407,7 +470,8 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
     description = top.string("description", "")
     sections: dict[str, _Section] = {}
     for key in (
-        "object", "hand", "source", "estimator", "phases", "squeeze", "success", "physics",
+        "object", "hand", "source", "estimator", "phases", "squeeze", "grip", "success",
+        "physics",
     ):  # fmt: skip
         top.used.add(key)
         if key in payload:
@@ -446,6 +510,7 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
         success=_success(sections["success"]),
         description=description,
         physics=_physics(sections["physics"]),
+        grip=_grip(sections["grip"]),
     )
 
 

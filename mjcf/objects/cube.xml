@@ -3,12 +3,15 @@
   <default>
     <default class="object">
       <!--
-        Everyday surfaces (painted metal, plastic, paper, wood): friction 0.8. MuJoCo takes the
-        larger coefficient of a contact pair, so against the hand the skin's 1.0 applies and
-        against the table 0.8. solref/solimp match the finger pads so that the pair's
-        stiffness is the hardened one whatever solmix does.
+        Everyday surfaces (painted metal, plastic, paper, wood): friction 0.8. priority 1
+        (above the hand's 0, below the table's 2): MuJoCo takes a contact's friction, condim
+        and solref/solimp from the geom of higher priority (without priorities, the larger
+        friction of the pair: the skin's 1.0 made every object's own friction irrelevant), so
+        this friction acts against the skin and a perturbed friction really changes the grip.
+        condim 4 keeps the pads' torsional friction (a pinched ball does not spin about the
+        line between the pads). solref/solimp match the finger pads (hardened contacts).
       -->
-      <geom condim="3" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
+      <geom condim="4" priority="1" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
           rgba="0.9 0.7 0.2 1"/>
     </default>
   </default>

@@ -1,0 +1,227 @@
+"""Who touches the object, how hard, and how good the grasp is.
+
+`ContactReader` reads MuJoCo's contacts between the hand and the object each control tick:
+which digit (thumb, index, middle, ring, little, palm) touches it, with which part (its distal
+pad, the radial side of the index, any phalanx) and with what normal force (mj_contactForce:
+the first value of a contact's force in its own frame is the normal force, newtons).
+
+`GRASP_REQUIREMENTS` names the contacts each grasp type needs (power: thumb, palm and at least
+three fingers; precision: thumb and index tips; lateral: thumb pad and the side of the index;
+extension: the thumb against at least two fingers; tripod: thumb, index and middle), and
+`missing_contacts` says which of them a set of touching parts lacks.
+
+`ferrari_canny` is the grasp-quality metric of Ferrari and Canny ("Planning optimal grasps",
+ICRA 1992): the radius of the largest ball about the origin of wrench space inside the convex
+hull of the contact wrenches, each contact's friction cone linearised into a few edges of unit
+normal force (their L1 metric), torques divided by a characteristic length of the object so
+that forces and torques are commensurable. 0 means the contacts cannot resist every wrench.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from glovesim.joints import FINGERS
+
+__all__ = [
+    "DIGITS",
+    "GRASP_REQUIREMENTS",
+    "ContactReader",
+    "ContactSnapshot",
+    "GraspRequirement",
+    "ferrari_canny",
+    "missing_contacts",
+]
+
+# The five digits and the palm: what a contact on the hand is attributed to.
+DIGITS: tuple[str, ...] = (*FINGERS, "palm")
+
+# A contact on the index counts as its radial side when the contact normal makes less than
+# 60 degrees with the phalanx's radial (+y, toward the thumb) axis.
+_SIDE_COSINE = 0.5
+
+
+@dataclass(frozen=True)
+class GraspRequirement:
+    """The contacts a grasp type needs during the hold.
+
+    parts: every one of these must touch ("thumb" = any part of the thumb, "thumb_pad" = its
+    distal phalanx, "index_tip" = the index's distal phalanx, "index_side" = the radial side of
+    any index phalanx, "palm" = any palm geom). fingers_at_least: at least this many of
+    index, middle, ring, little must touch as well (beyond those named in parts)."""
+
+    parts: tuple[str, ...]
+    fingers_at_least: int = 0
+
+    def describe(self) -> str:
+        words = list(self.parts)
+        if self.fingers_at_least:
+            words.append(f">= {self.fingers_at_least} fingers")
+        return ", ".join(words)
+
+
+GRASP_REQUIREMENTS: dict[str, GraspRequirement] = {
+    "power": GraspRequirement(("thumb", "palm"), fingers_at_least=3),
+    "precision": GraspRequirement(("thumb_tip", "index_tip")),
+    "lateral": GraspRequirement(("thumb_pad", "index_side")),
+    "extension": GraspRequirement(("thumb",), fingers_at_least=2),
+    "tripod": GraspRequirement(("thumb", "index", "middle")),
+}
+
+
+def missing_contacts(grasp: str, touching: Iterable[str]) -> list[str]:
+    """The required parts of `grasp` that are not among `touching` (part names of
+    ContactSnapshot.parts), plus a "fingers" entry when too few fingers touch."""
+    requirement = GRASP_REQUIREMENTS[grasp]
+    touching = set(touching)
+    missing = [part for part in requirement.parts if part not in touching]
+    if requirement.fingers_at_least:
+        fingers = sum(f in touching for f in FINGERS[1:])
+        if fingers < requirement.fingers_at_least:
+            missing.append(f"{requirement.fingers_at_least - fingers} more fingers")
+    return missing
+
+
+@dataclass
+class ContactSnapshot:
+    """Hand-object contacts at one instant.
+
+    force: normal force per digit (DIGITS), N. parts: the touching parts (digit names, plus
+    "thumb_tip"/"thumb_pad", "<finger>_tip" and "index_side"). points, normals (into the
+    object) and digit of each contact, world frame. deepest: deepest penetration, m (>= 0)."""
+
+    force: dict[str, float] = field(default_factory=dict)
+    parts: set[str] = field(default_factory=set)
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    count: int = 0
+    deepest: float = 0.0
+
+    @property
+    def total_force(self) -> float:
+        return float(sum(self.force.values()))
+
+
+class ContactReader:
+    """Classifies the hand-object contacts of a scene built by glovesim.sim.hand.build_scene.
+
+    A hand geom belongs to the digit of the body it hangs from (palm geoms to "palm"); a
+    distal phalanx is that digit's pad (tip)."""
+
+    def __init__(self, model: mujoco.MjModel, object_body: str = "object") -> None:
+        self.model = model
+        object_id = model.body(object_body).id
+        self.object_geom = model.geom_bodyid == object_id
+        # digit index (into DIGITS) of every geom, -1 for geoms not on the hand
+        digit_of = np.full(model.ngeom, -1, dtype=np.intp)
+        distal = np.zeros(model.ngeom, dtype=bool)
+        for g in range(model.ngeom):
+            name = model.body(int(model.geom_bodyid[g])).name
+            head = name.split("_", 1)[0]
+            if name == "palm":
+                digit_of[g] = DIGITS.index("palm")
+            elif head in FINGERS:
+                digit_of[g] = DIGITS.index(head)
+                distal[g] = name.endswith("_distal")
+        self.digit_of = digit_of
+        self.distal = distal
+        self.hand_geom = digit_of >= 0
+        self.friction = float(model.geom_friction[self.object_geom][:, 0].max())
+        self._wrench = np.zeros(6)
+
+    def read(self, data: mujoco.MjData, *, geometry: bool = False) -> ContactSnapshot:
+        """The contacts now; with `geometry`, also their points and normals (for ferrari_canny)."""
+        snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
+        ncon = data.ncon
+        if not ncon:
+            return snapshot
+        geoms = data.contact.geom[:ncon]
+        first_hand = self.hand_geom[geoms[:, 0]] & self.object_geom[geoms[:, 1]]
+        second_hand = self.hand_geom[geoms[:, 1]] & self.object_geom[geoms[:, 0]]
+        rows = np.flatnonzero(first_hand | second_hand)
+        if not len(rows):
+            return snapshot
+        snapshot.count = len(rows)
+        snapshot.deepest = max(0.0, -float(data.contact.dist[rows].min()))
+        points, normals = [], []
+        for i in rows:
+            contact = data.contact[int(i)]
+            hand = int(geoms[i, 0] if first_hand[i] else geoms[i, 1])
+            digit = DIGITS[self.digit_of[hand]]
+            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
+            normal_force = max(0.0, float(self._wrench[0]))
+            snapshot.force[digit] += normal_force
+            snapshot.parts.add(digit)
+            # The contact normal points from geom1 to geom2: make it point into the object.
+            normal = np.array(contact.frame[:3])
+            if not first_hand[i]:
+                normal = -normal
+            if self.distal[hand]:
+                snapshot.parts.add(f"{digit}_tip")
+                if digit == "thumb":
+                    snapshot.parts.add("thumb_pad")
+            if digit == "index":
+                radial = data.geom_xmat[hand].reshape(3, 3)[:, 1]
+                if abs(float(radial @ normal)) >= _SIDE_COSINE:
+                    snapshot.parts.add("index_side")
+            if geometry:
+                points.append(np.array(contact.pos))
+                normals.append(normal)
+        if geometry and points:
+            snapshot.points = np.asarray(points)
+            snapshot.normals = np.asarray(normals)
+        return snapshot
+
+
+def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(normal, helper)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(normal, t1)
+
+
+def ferrari_canny(
+    points: np.ndarray,
+    normals: np.ndarray,
+    centre: np.ndarray,
+    friction: float,
+    length: float,
+    edges: int = 8,
+) -> float:
+    """Ferrari-Canny epsilon (L1) of point contacts with Coulomb friction.
+
+    points, normals: (n, 3), normals pointing into the object; centre: the object's centre of
+    mass; friction: the coefficient; length: the characteristic length that scales torques (the
+    object's radius of gyration or half its largest extent), m. Returns epsilon in units of the
+    unit contact force (0 when the wrench hull does not contain the origin)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+    if len(points) < 2 or not (length > 0 and friction >= 0):
+        return 0.0
+    angles = 2.0 * np.pi * np.arange(edges) / edges
+    wrenches = []
+    for p, n in zip(points, normals, strict=True):
+        n = n / np.linalg.norm(n)
+        t1, t2 = _tangents(n)
+        arm = p - centre
+        for a in angles:
+            f = n + friction * (np.cos(a) * t1 + np.sin(a) * t2)
+            wrenches.append(np.concatenate([f, np.cross(arm, f) / length]))
+    wrenches = np.asarray(wrenches)
+    try:
+        hull = ConvexHull(wrenches)
+    except (QhullError, ValueError):
+        # Fewer than 7 affinely independent wrenches: the hull is flat, it holds no ball.
+        return 0.0
+    # Facet equations: normal . x + offset <= 0 inside; the distance of the origin to each
+    # facet is -offset (unit normals); the origin is inside when every offset is negative.
+    offsets = hull.equations[:, -1]
+    if np.any(offsets >= 0.0):
+        return 0.0
+    return float(-offsets.max())

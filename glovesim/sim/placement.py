@@ -1,0 +1,273 @@
+"""Where the wrist goes: a small solver that puts a subject's grasp onto the object.
+
+A person's hand arrives where their own fingers, in their own grasp posture, meet the object.
+A fixed wrist offset tuned on one hand puts every other hand wrong (too far for a short hand,
+inside the object for a long one). `solve_placement` finds the wrist pose for one hand (the
+scaled model), one grasp posture (the subject's reference final posture: for a glove-driven
+run the posture of the true grasp, as a wrist tracker gives the wrist in teleoperation, so an
+estimator's error shows in the fingers only) and the object's geometry:
+
+  - each of the grasp's contact parts (GRASP_PADS: the thumb and index pads of a pinch, the
+    palm and the phalanges of a wrap, ...) lies on the object's surface: its signed distance
+    to the object (mujoco.mj_geomDistance) is a residual;
+  - no other part of the hand is inside the object (a residual for each geom closer than
+    `clearance_m`);
+  - the hand stays clear of the table (`table_clearance_m`);
+  - the pose stays near the scenario's nominal one (a weak pull toward the initial guess,
+    which only decides among equally good poses).
+
+The unknowns are a translation of the wrist and a rotation of the hand about the object's
+centre (at most `max_rotation_deg` per axis: the scenario's orientation says from which side
+the hand takes the object); scipy.optimize.least_squares solves it from the scenario's
+nominal pose in a few hundred distance queries (tens of milliseconds).
+
+`approach_distance` then makes sure the open hand starts clear of the object: when the
+glove's first (open) posture at the solved pose touches or enters the object, the wrist starts
+that far back along the approach direction and comes in while the hand closes, as a reaching
+hand does. So no run is rejected before it starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from glovesim.joints import JOINT_NAMES
+from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
+
+__all__ = [
+    "GRASP_PADS",
+    "Placement",
+    "approach_distance",
+    "hand_geom_ids",
+    "set_hand_pose",
+    "solve_placement",
+]
+
+_PALM = ("palm", "palm_knuckles", "palm_heel", "thenar")
+
+
+def _phalanges(finger: str) -> tuple[str, ...]:
+    return (f"{finger}_distal", f"{finger}_middle")
+
+
+# Per grasp: groups of hand geoms; each group must touch the object (its nearest geom lies on
+# the surface). The contacts the grasp is made of (glovesim.sim.contacts.GRASP_REQUIREMENTS
+# says which of them success requires).
+GRASP_PADS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "power": (
+        _PALM,
+        ("thumb_distal", "thumb_proximal"),
+        *(_phalanges(f) for f in ("index", "middle", "ring", "little")),
+    ),
+    "precision": (("thumb_distal",), ("index_distal",)),
+    "lateral": (("thumb_distal",), ("index_middle", "index_distal")),
+    "extension": (
+        ("thumb_distal",),
+        *((f"{f}_distal",) for f in ("index", "middle", "ring", "little")),
+    ),
+    "tripod": (("thumb_distal",), ("index_distal",), ("middle_distal",)),
+}
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A solved wrist pose (world; quat w, x, y, z) and how well it fits.
+
+    pad_gap_mm: signed distance of each contact group to the object (negative: inside).
+    clearance_mm: smallest distance of the other hand geoms to the object.
+    table_mm: smallest distance of the hand to the table (inf without a table)."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    pad_gap_mm: tuple[float, ...]
+    clearance_mm: float
+    table_mm: float
+    evaluations: int
+
+
+def hand_geom_ids(model: mujoco.MjModel) -> np.ndarray:
+    """The ids of the hand's collision geoms (the palm body and its descendants)."""
+    root = model.body(HAND_ROOT).id
+    ids = []
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        while b > 0 and b != root:
+            b = int(model.body_parentid[b])
+        if b == root and model.geom_contype[g] | model.geom_conaffinity[g]:
+            ids.append(g)
+    return np.asarray(ids, dtype=np.intp)
+
+
+def set_hand_pose(model: mujoco.MjModel, pos: Sequence[float], quat: Sequence[float]) -> None:
+    """Make `pos`/`quat` the hand's and the mocap wrist's initial pose (what mj_resetData uses):
+    the weld between them keeps its identity relative pose."""
+    root = model.body(HAND_ROOT).id
+    adr = int(model.jnt_qposadr[model.body_jntadr[root]])
+    model.qpos0[adr : adr + 3] = pos
+    model.qpos0[adr + 3 : adr + 7] = quat
+    mocap = model.body(MOCAP_BODY).id
+    model.body_pos[mocap] = pos
+    model.body_quat[mocap] = quat
+
+
+class _Scene:
+    """Distance queries between the hand at a wrist pose and posture, the object and table."""
+
+    def __init__(self, model: mujoco.MjModel, posture_deg: np.ndarray) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        mujoco.mj_resetData(model, self.data)
+        hand_qpos(model, self.data.qpos, dict(zip(JOINT_NAMES, posture_deg, strict=True)))
+        root = model.body(HAND_ROOT).id
+        self.root_adr = int(model.jnt_qposadr[model.body_jntadr[root]])
+        self.hand = hand_geom_ids(model)
+        object_id = model.body(OBJECT_BODY).id
+        self.object = np.flatnonzero(model.geom_bodyid == object_id)
+        table = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table_top")
+        self.table = table if table >= 0 else None
+        self.evaluations = 0
+
+    def set_posture(self, posture_deg: np.ndarray) -> None:
+        hand_qpos(self.model, self.data.qpos, dict(zip(JOINT_NAMES, posture_deg, strict=True)))
+
+    def pose(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        self.data.qpos[self.root_adr : self.root_adr + 3] = pos
+        self.data.qpos[self.root_adr + 3 : self.root_adr + 7] = quat
+        mujoco.mj_kinematics(self.model, self.data)
+        self.evaluations += 1
+
+    def object_distance(self, geom: int, distmax: float = 0.1) -> float:
+        return min(
+            mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), distmax, None)
+            for o in self.object
+        )
+
+    def table_distance(self, geom: int, distmax: float = 0.1) -> float:
+        if self.table is None:
+            return np.inf
+        return mujoco.mj_geomDistance(self.model, self.data, int(geom), self.table, distmax, None)
+
+
+def _rotation(vector: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(
+        quat, vector / (np.linalg.norm(vector) or 1.0), np.linalg.norm(vector)
+    )
+    return quat
+
+
+def _compose(
+    x: np.ndarray, pos0: np.ndarray, quat0: np.ndarray, centre: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist pose: rotate the nominal pose by x[3:] (rotation vector, world) about the object's
+    centre, then translate by x[:3]."""
+    turn = _rotation(x[3:])
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, turn)
+    pos = centre + rot.reshape(3, 3) @ (pos0 - centre) + x[:3]
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, turn, quat0)
+    return pos, quat
+
+
+def solve_placement(
+    model: mujoco.MjModel,
+    grasp: str,
+    posture_deg: Sequence[float],
+    pos0: Sequence[float],
+    quat0: Sequence[float],
+    *,
+    clearance_m: float = 0.0005,
+    table_clearance_m: float = 0.005,
+    max_shift_m: float = 0.05,
+    max_rotation_deg: float = 15.0,
+) -> Placement:
+    """The wrist pose that puts `grasp`'s contact parts (GRASP_PADS) of the hand in posture
+    `posture_deg` (degrees, JOINT_NAMES order) on the object, without penetration and clear of
+    the table, starting from the nominal pose (pos0, quat0)."""
+    from scipy.optimize import least_squares
+
+    scene = _Scene(model, np.asarray(posture_deg, dtype=float))
+    names = {model.geom(int(g)).name: int(g) for g in scene.hand}
+    groups = [tuple(names[n] for n in group if n in names) for group in GRASP_PADS[grasp]]
+    pad_geoms = {g for group in groups for g in group}
+    others = [int(g) for g in scene.hand if int(g) not in pad_geoms]
+    centre = np.asarray(model.body(OBJECT_BODY).pos, dtype=float).copy()
+    pos0 = np.asarray(pos0, dtype=float)
+    quat0 = np.asarray(quat0, dtype=float)
+    rotation_bound = np.radians(max_rotation_deg)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        pos, quat = _compose(x, pos0, quat0, centre)
+        scene.pose(pos, quat)
+        # Contact groups: 1 mm of gap or depth costs 1.
+        gaps = [min(scene.object_distance(g) for g in group) * 1000.0 for group in groups]
+        # Anything else inside the object (or closer than the clearance) costs three times as
+        # much; so does the hand closer to the table than its clearance.
+        # (Distances beyond 2 cm only matter as "far enough": MuJoCo stops looking there.)
+        inside = [
+            3.0 * max(0.0, clearance_m - scene.object_distance(g, 0.02)) * 1000.0 for g in others
+        ]
+        table = [
+            3.0 * max(0.0, table_clearance_m - scene.table_distance(g, 0.02)) * 1000.0
+            for g in scene.hand
+        ]
+        # A weak pull toward the nominal pose: 10 mm or ~6 degrees away costs as much as 0.5 mm
+        # of gap at one pad; it decides along the object's symmetries (a ball, a can's axis).
+        prior = [0.05 * v * 1000.0 for v in x[:3]] + [0.5 * v / 0.1 for v in x[3:]]
+        return np.asarray(gaps + inside + table + prior)
+
+    bounds = (
+        np.array([-max_shift_m] * 3 + [-rotation_bound] * 3),
+        np.array([max_shift_m] * 3 + [rotation_bound] * 3),
+    )
+    solution = least_squares(
+        residuals, np.zeros(6), bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
+        max_nfev=60,
+    )  # fmt: skip
+    pos, quat = _compose(solution.x, pos0, quat0, centre)
+    scene.pose(pos, quat)
+    gaps = tuple(min(scene.object_distance(g) for g in group) * 1000.0 for group in groups)
+    clearance = min((scene.object_distance(g) for g in others), default=np.inf) * 1000.0
+    table = min(scene.table_distance(g) for g in scene.hand) * 1000.0
+    return Placement(
+        pos=pos,
+        quat=quat,
+        pad_gap_mm=gaps,
+        clearance_mm=float(clearance),
+        table_mm=float(table),
+        evaluations=scene.evaluations,
+    )
+
+
+def approach_distance(
+    model: mujoco.MjModel,
+    open_posture_deg: Sequence[float],
+    pos: Sequence[float],
+    quat: Sequence[float],
+    direction: Sequence[float],
+    *,
+    clearance_m: float = 0.002,
+    step_m: float = 0.002,
+    limit_m: float = 0.12,
+) -> float:
+    """How far back along `direction` (unit, world; the wrist moves along +direction to reach
+    the object) the wrist must start so that the hand in its open posture is at least
+    `clearance_m` from the object; 0 when it already is."""
+    scene = _Scene(model, np.asarray(open_posture_deg, dtype=float))
+    direction = np.asarray(direction, dtype=float)
+    direction = direction / np.linalg.norm(direction)
+    pos = np.asarray(pos, dtype=float)
+    quat = np.asarray(quat, dtype=float)
+    back = 0.0
+    while back <= limit_m:
+        scene.pose(pos - back * direction, quat)
+        nearest = min(scene.object_distance(int(g)) for g in scene.hand)
+        if nearest >= clearance_m:
+            return back
+        back += step_m
+    return limit_m
