@@ -13,13 +13,16 @@ friction within 0.1 s of lift-off; the margin is 10-40 % of the grip force (a gr
 1.1-1.7 times the slip limit), more for unfamiliar objects.
 
 `GripController` does the same with a force loop around the servos, once per control tick.
-Each working finger of the grasp (GRIP_FINGERS) gets a flexion offset (degrees, added to its
-flexion joints' targets on top of the glove's posture):
+Each working finger of the grasp (GRIP_FINGERS) gets offsets on its four joint targets, on top
+of the glove's posture, along `press_directions`: the joint motion that moves its pad straight
+toward the nearest point of the object (the pad's Jacobian transposed; "more flexion" would
+slide a thumb across a ball instead of onto it):
   - not touching the object: the offset grows at `close_rate_deg_s` (the finger closes until
-    it meets the object), up to `max_squeeze_deg`;
+    it meets the object);
   - touching: the offset integrates the force error, `gain` x (target - normal force), so the
-    finger presses with its target force; it may back off down to -`max_backoff_deg` when the
-    posture alone already presses too hard (a glove posture a little inside the object).
+    finger presses with its target force, and backs off when the posture alone already presses
+    too hard (a glove posture a little inside the object); every joint's offset stays within
+    `max_offset_deg`.
 Before the glove has finished closing the hand only the backing off acts (the force limit);
 the squeeze starts with the squeeze phase.
 
@@ -41,24 +44,32 @@ loop are.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
-from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
 
 __all__ = [
     "GRIP_FINGERS",
+    "GRIP_MODES",
     "GripController",
     "GripSettings",
+    "press_directions",
 ]
+
+# "force": this module's force loop; "squeeze": the fixed [squeeze] offsets ramped in after the
+# close (the earlier behaviour, position targets past contact).
+GRIP_MODES: tuple[str, ...] = ("force", "squeeze")
 
 # The fingers whose force the controller regulates, per grasp type; the others follow the glove.
 GRIP_FINGERS: dict[str, tuple[str, ...]] = {
     "power": FINGERS,
     "precision": ("thumb", "index"),
-    "lateral": ("thumb", "index"),
+    # The thumb pad presses the key onto the side of the index, which holds its posture.
+    "lateral": ("thumb",),
     # The thumb holds its posture: in this hand its flexion joints turn the pad across the
     # cover rather than onto it (docs/hand-model.md); the fingers press the book onto it.
     "extension": ("index", "middle", "ring", "little"),
@@ -71,14 +82,14 @@ _OPPOSITION = frozenset({"precision", "lateral", "tripod", "extension"})
 @dataclass(frozen=True)
 class GripSettings:
     """safety_margin: grasp normal force over the slip limit (weight / friction).
-    min_finger_n: least target force of a working finger, N. max_squeeze_deg / max_backoff_deg:
-    bounds of a finger's offset. gain: deg per (N s). close_rate_deg_s: closing speed of a
-    finger that does not touch yet."""
+    min_finger_n: least target force of a working finger, N. max_offset_deg: bound of each
+    joint's offset from the glove's target, either way. gain: deg per (N s).
+    close_rate_deg_s: closing speed of a finger that does not touch yet. mode: GRIP_MODES."""
 
+    mode: str = "force"
     safety_margin: float = 2.0
     min_finger_n: float = 0.5
-    max_squeeze_deg: float = 20.0
-    max_backoff_deg: float = 15.0
+    max_offset_deg: float = 20.0
     gain: float = 3.0
     close_rate_deg_s: float = 40.0
 
@@ -109,9 +120,10 @@ class GripController:
             f: max(self.settings.min_finger_n, shares[f] * self.total_target_n)
             for f in self.fingers
         }
-        self.offset_deg = dict.fromkeys(self.fingers, 0.0)
-        self._rows = {
-            f: np.array([JOINT_NAMES.index(j) for j in flexion_joints(f)]) for f in self.fingers
+        self.offset_deg = np.zeros(len(JOINT_NAMES))
+        self._joints = {
+            f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
+            for f in self.fingers
         }
 
     def _shares(self, grasp: str) -> dict[str, float]:
@@ -121,14 +133,24 @@ class GripController:
         return {f: 1.0 / len(self.fingers) for f in self.fingers}
 
     def reset(self) -> None:
-        self.offset_deg = dict.fromkeys(self.fingers, 0.0)
+        self.offset_deg[:] = 0.0
 
-    def update(self, force: Mapping[str, float], dt: float, *, squeezing: bool) -> np.ndarray:
-        """Advance the loop by `dt` with the measured normal force per finger (N); returns the
-        flexion offsets (degrees, JOINT_NAMES order). `squeezing`: the glove has closed the hand,
-        fingers may close past its posture (before, only backing off acts)."""
+    def update(
+        self,
+        force: Mapping[str, float],
+        directions: Mapping[str, np.ndarray],
+        dt: float,
+        *,
+        squeezing: bool,
+    ) -> np.ndarray:
+        """Advance the loop by `dt`; returns the joint-target offsets (degrees, JOINT_NAMES
+        order) to add to the glove's targets.
+
+        force: the measured normal force per finger, N. directions: per finger, the joint
+        motion (20 entries, degrees per degree, largest 1) that moves its pad into the object
+        (`press_directions`). squeezing: the glove has closed the hand and the fingers may
+        press past its posture; before, only backing off acts (a force limit)."""
         s = self.settings
-        high = s.max_squeeze_deg if squeezing else 0.0
         for finger in self.fingers:
             measured = float(force.get(finger, 0.0))
             if measured <= 0.0:
@@ -137,15 +159,53 @@ class GripController:
                 rate = s.gain * (self.target_n[finger] - measured)
                 if not squeezing:
                     rate = min(rate, 0.0)
-            value = self.offset_deg[finger] + rate * dt
-            self.offset_deg[finger] = float(np.clip(value, -s.max_backoff_deg, max(high, 0.0)))
-            if not squeezing and self.offset_deg[finger] > 0.0:
-                self.offset_deg[finger] = 0.0
-        return self.vector()
+            if rate == 0.0:
+                continue
+            rows = self._joints[finger]
+            step = rate * dt * np.asarray(directions[finger])[rows]
+            bound = s.max_offset_deg
+            self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
+        return self.offset_deg.copy()
 
-    def vector(self) -> np.ndarray:
-        """The current offsets on the flexion joints, degrees, JOINT_NAMES order."""
-        out = np.zeros(len(JOINT_NAMES))
-        for finger, rows in self._rows.items():
-            out[rows] = self.offset_deg[finger]
-        return out
+
+def press_directions(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    fingers: Sequence[str],
+    object_geoms: np.ndarray,
+    joint_dofs: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Per finger, the joint motion that moves its pad (the distal phalanx) straight toward
+    the nearest point of the object: J^T u, with J the pad centre's positional Jacobian over
+    the finger's four joints and u the unit vector from the pad to that point; scaled so its
+    largest entry is 1 (20 entries, JOINT_NAMES order; joint_dofs: the dof of each joint).
+    Pressing along it presses the pad into the object whatever the finger's posture, where
+    "more flexion" would slide a thumb across a ball."""
+    out: dict[str, np.ndarray] = {}
+    fromto = np.zeros(6)
+    jac = np.zeros((3, model.nv))
+    for finger in fingers:
+        pad = model.geom(f"{finger}_distal").id
+        centre = data.geom_xpos[pad]
+        best = np.inf
+        target = None
+        for g in object_geoms:
+            distance = mujoco.mj_geomDistance(model, data, pad, int(g), 0.05, fromto)
+            if distance < best:
+                best = distance
+                target = fromto[3:].copy()
+        direction = np.zeros(len(JOINT_NAMES))
+        if target is not None:
+            toward = target - centre
+            length = float(np.linalg.norm(toward))
+            if length > 1e-9:
+                mujoco.mj_jac(model, data, jac, None, centre, int(model.geom_bodyid[pad]))
+                rows = [
+                    JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))
+                ]
+                motion = jac[:, joint_dofs[rows]].T @ (toward / length)
+                largest = float(np.abs(motion).max())
+                if largest > 1e-12:
+                    direction[rows] = motion / largest
+        out[finger] = direction
+    return out

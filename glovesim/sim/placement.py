@@ -41,6 +41,7 @@ from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 __all__ = [
     "GRASP_PADS",
     "Placement",
+    "approach_directions",
     "approach_distance",
     "hand_geom_ids",
     "set_hand_pose",
@@ -227,7 +228,7 @@ def solve_placement(
     )
     solution = least_squares(
         residuals, np.zeros(6), bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
-        max_nfev=60,
+        max_nfev=30,
     )  # fmt: skip
     pos, quat = _compose(solution.x, pos0, quat0, centre)
     scene.pose(pos, quat)
@@ -244,30 +245,81 @@ def solve_placement(
     )
 
 
+def approach_directions(quat: Sequence[float], tilt_deg: float = 35.0) -> list[np.ndarray]:
+    """Candidate reach directions (world, unit; the wrist moves along them to the object): the
+    way the palm faces, then that tilted by `tilt_deg` toward the fingertips, the wrist, the
+    thumb and the little finger (a pinch whose pads meet the ball above or below its equator
+    is reached along its own tilt, not straight down)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
+    rot = rot.reshape(3, 3)
+    facing, along, across = -rot[:, 2], rot[:, 0], rot[:, 1]
+    tilt = np.radians(tilt_deg)
+    out = [facing]
+    for axis in (along, -along, across, -across):
+        out.append(np.cos(tilt) * facing + np.sin(tilt) * axis)
+    return out
+
+
 def approach_distance(
     model: mujoco.MjModel,
-    open_posture_deg: Sequence[float],
+    times: np.ndarray,
+    postures_deg: np.ndarray,
     pos: Sequence[float],
     quat: Sequence[float],
     direction: Sequence[float],
+    approach_s: float,
     *,
+    at_least_m: float = 0.0,
+    tolerance_m: float = 0.001,
     clearance_m: float = 0.002,
-    step_m: float = 0.002,
-    limit_m: float = 0.12,
+    step_m: float = 0.005,
+    limit_m: float = 0.1,
+    every: int = 8,
 ) -> float:
-    """How far back along `direction` (unit, world; the wrist moves along +direction to reach
-    the object) the wrist must start so that the hand in its open posture is at least
-    `clearance_m` from the object; 0 when it already is."""
-    scene = _Scene(model, np.asarray(open_posture_deg, dtype=float))
+    """How far back along `direction` (unit, world: the wrist moves along +direction to reach
+    the object) the wrist must start, arriving along a minimum-jerk path during the last
+    `approach_s` of the glove trial (times, s; postures_deg: (N, 20) targets), so that the
+    closing hand never sweeps through the object: no hand geom is ever deeper in it than it
+    ends in the final grasp plus `tolerance_m` (a thumb whose path crosses the ball before it
+    comes to rest beside it would shove the ball away), and the open hand starts clear of it.
+    The smallest such distance from `at_least_m` in steps of `step_m`, at most `limit_m`."""
+    from glovesim.sim.runner import minimum_jerk
+
+    times = np.asarray(times, dtype=float)
+    postures = np.asarray(postures_deg, dtype=float)
     direction = np.asarray(direction, dtype=float)
     direction = direction / np.linalg.norm(direction)
     pos = np.asarray(pos, dtype=float)
     quat = np.asarray(quat, dtype=float)
-    back = 0.0
-    while back <= limit_m:
-        scene.pose(pos - back * direction, quat)
-        nearest = min(scene.object_distance(int(g)) for g in scene.hand)
-        if nearest >= clearance_m:
+    scene = _Scene(model, postures[-1])
+    scene.pose(pos, quat)
+    allowed = np.array([min(scene.object_distance(int(g)), 0.0) for g in scene.hand])
+    allowed -= tolerance_m
+    end = float(times[-1])
+    start = end - approach_s
+    rows = list(range(0, len(times) - 1, every))
+    # The posture and the distance of every frame to the object with the wrist in place; the
+    # wrist's offset along the approach only moves the hand, so each candidate distance
+    # re-poses the same postures.
+    back = max(0.0, at_least_m)
+    while back <= limit_m + 1e-12:
+        clear = True
+        for k in rows:
+            tau = (times[k] - start) / approach_s if approach_s > 0 else 1.0
+            shift = back * (1.0 - minimum_jerk(tau))
+            scene.set_posture(postures[k])
+            scene.pose(pos - shift * direction, quat)
+            # The open hand (first frame) starts clear; later frames may go no deeper than the
+            # final grasp does.
+            floor = np.full(len(allowed), clearance_m) if k == 0 else allowed
+            for i, g in enumerate(scene.hand):
+                if scene.object_distance(int(g), 0.01) < floor[i]:
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:
             return back
         back += step_m
     return limit_m

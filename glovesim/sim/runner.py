@@ -34,6 +34,8 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.sim.contacts import DIGITS, ContactReader, ferrari_canny, missing_contacts
+from glovesim.sim.grip import GripController, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -43,6 +45,12 @@ from glovesim.sim.hand import (
     ObjectPlacement,
     build_scene,
     hand_qpos,
+)
+from glovesim.sim.placement import (
+    approach_directions,
+    approach_distance,
+    set_hand_pose,
+    solve_placement,
 )
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
@@ -60,7 +68,11 @@ __all__ = [
     "run_scenario",
 ]
 
-PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold")
+PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold", "disturb")
+# The disturbance test: gravity turned into each of these world directions in turn.
+DISTURBANCE_DIRECTIONS = np.array(
+    [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float
+)
 LOG_FPS = 30.0
 # Joint targets and the wrist are updated at 100 Hz, the DG5's rate.
 CONTROL_DT = 0.01
@@ -112,6 +124,20 @@ class RunResult:
     phase_times: dict[str, float] = field(default_factory=dict)
     log: RunLog | None = None
     model: mujoco.MjModel | None = None
+    # The grasp (glovesim.sim.contacts): digits touching the object at the end of the hold;
+    # the fraction of the hold's ticks with all the grasp's required contacts; the median
+    # normal force per digit during the hold, their sum, and the sum over the object's weight;
+    # the object's turn in the palm from the release to the end of the hold; how far the
+    # disturbance test moved it; the Ferrari-Canny epsilon of the contacts at the end of the
+    # hold.
+    fingers_in_contact: tuple[str, ...] = ()
+    contact_fraction: float = 0.0
+    normal_force_n: dict[str, float] = field(default_factory=dict)
+    total_normal_force_n: float = 0.0
+    force_per_weight: float = math.nan
+    rotation_deg: float = math.nan
+    disturbance_mm: float = math.nan
+    epsilon: float = 0.0
 
     @property
     def realtime_factor(self) -> float:
@@ -148,6 +174,14 @@ class RunResult:
             "steps": self.steps,
             "timestep_s": self.timestep_s,
             "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
+            "fingers_in_contact": " ".join(self.fingers_in_contact),
+            "contact_fraction": num(self.contact_fraction, 3),
+            **{f"force_{digit}_n": num(self.normal_force_n.get(digit, 0.0), 3) for digit in DIGITS},
+            "total_normal_force_n": num(self.total_normal_force_n, 3),
+            "force_per_weight": num(self.force_per_weight, 2),
+            "rotation_deg": num(self.rotation_deg, 2),
+            "disturbance_mm": num(self.disturbance_mm, 2),
+            "epsilon": num(self.epsilon, 4),
         }
 
 
@@ -164,6 +198,7 @@ class ScenarioSetup:
     hand_length_m: float
     hand_pos: np.ndarray
     hand_quat: np.ndarray
+    approach: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
@@ -195,6 +230,45 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         support=scenario.object.support,
     )
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
+    from glovesim.subjects import final_posture
+
+    # The wrist goes where the TRUE grasp of the subject meets the object (a wrist tracker's
+    # reading in teleoperation): the reference posture where the source has one, else the
+    # population's mean posture; an estimator's error then shows in the fingers only.
+    if frames.reference is not None:
+        posture = frames.reference[-1]
+    else:
+        mean = final_posture(scenario.pattern)
+        posture = np.array([mean[j] for j in JOINT_NAMES])
+    if scenario.hand.placement == "solve":
+        placed = solve_placement(model, scenario.grasp, posture, hand_pos, hand_quat)
+        hand_pos, hand_quat = placed.pos, placed.quat
+        set_hand_pose(model, hand_pos, hand_quat)
+    nominal = scale * np.asarray(scenario.hand.approach)
+    approach_s = min(scenario.hand.approach_s, float(frames.t[-1]))
+    if np.any(nominal):
+        directions = [nominal / np.linalg.norm(nominal)]
+    else:
+        directions = approach_directions(hand_quat)
+    best = None
+    for direction in directions:
+        back = approach_distance(
+            model,
+            frames.t,
+            targets,
+            hand_pos,
+            hand_quat,
+            direction,
+            approach_s,
+            at_least_m=float(np.linalg.norm(nominal)),
+            limit_m=0.06 if best is None else best[0],
+        )
+        if best is None or back < best[0]:
+            best = (back, direction)
+        if back == 0.0:
+            break
+    back, direction = best
+    approach_vec = direction * back
     return ScenarioSetup(
         scenario=scenario,
         model=model,
@@ -204,6 +278,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         hand_length_m=hand_length_m,
         hand_pos=hand_pos,
         hand_quat=hand_quat,
+        approach=approach_vec,
     )
 
 
@@ -280,6 +355,7 @@ def run_scenario(
         "release": phases.release_s,
         "lift": phases.lift_s,
         "hold": phases.hold_s,
+        "disturb": 6 * scenario.success.disturbance_s,
     }
     starts: dict[str, float] = {}
     clock = 0.0
@@ -304,7 +380,7 @@ def run_scenario(
     # mocap_start: the approach pose, where the lift begins. With [hand].approach the wrist
     # starts that far short of it and travels in during the last approach_s of the close.
     mocap_start = data.mocap_pos[mocap].copy()
-    approach = (setup.hand_length_m / NOMINAL_HAND_LENGTH_M) * np.asarray(scenario.hand.approach)
+    approach = np.asarray(setup.approach)
     approach_s = min(scenario.hand.approach_s, close_s)
     reaching = bool(np.any(approach))
     if reaching:
@@ -335,7 +411,6 @@ def run_scenario(
     max_pen = 0.0
     reason = ""
     lift_start_obj: np.ndarray | None = None
-    lift_start_rel: np.ndarray | None = None
     frame_index = 0
     released = False
     tick = 0
@@ -348,9 +423,35 @@ def run_scenario(
             "pose ([hand].offset)"
         )
         n_ticks = 0
+    obj_geoms = np.flatnonzero(object_geom)
+    joint_dofs = model.jnt_dofadr[[model.joint(n).id for n in JOINT_NAMES]]
+    reader = ContactReader(model)
+    directions: dict[str, np.ndarray] = {}
+    mass = float(model.body_subtreemass[object_id])
+    # The grip force loop (glovesim.sim.grip) feels the model's mass and friction, so a
+    # perturbed object is held as a person would hold it.
+    grip = GripController(
+        scenario.grasp,
+        mass_kg=mass,
+        friction=reader.friction,
+        settings=scenario.grip,
+        fingers=scenario.grip.fingers,
+    )
+    # Torques of the grasp-quality metric are scaled by the object's bounding radius.
+    object_length = float(model.geom_rbound[object_geom].max())
+    release_rel: np.ndarray | None = None
+    release_quat: np.ndarray | None = None
+    end_hold: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    hold_ticks = hold_complete = 0
+    hold_forces: list[list[float]] = []
+    disturbance_mm = 0.0
+    epsilon = 0.0
+    end_parts: list[str] = []
+    gravity = model.opt.gravity.copy()
+    weight = mass * float(np.linalg.norm(gravity))
     for tick in range(n_ticks):
         t = tick * substeps * dt
-        while phase != "hold" and t >= starts[PHASES[PHASES.index(phase) + 1]] - 1e-9:
+        while phase != "disturb" and t >= starts[PHASES[PHASES.index(phase) + 1]] - 1e-9:
             phase = PHASES[PHASES.index(phase) + 1]
         if phase == "close":
             tc = t - starts["close"]
@@ -360,13 +461,49 @@ def run_scenario(
         elif phase != "settle":
             frame_index = len(frame_t) - 1
             current = targets[-1]
-        if phase in ("squeeze", "release", "lift", "hold"):
+        snapshot = reader.read(data, geometry=phase == "disturb" and end_hold is None)
+        pressing = phase not in ("settle", "close")
+        if scenario.grip.mode == "force":
+            # The pads' directions change slowly: every 50 ms is enough and saves the distance
+            # queries of the other ticks.
+            if tick % 5 == 0:
+                directions = press_directions(model, data, grip.fingers, obj_geoms, joint_dofs)
+            offsets = grip.update(snapshot.force, directions, substeps * dt, squeezing=pressing)
+        elif pressing:
             ramp = 1.0
             if phase == "squeeze" and phases.squeeze_s > 0:
-                ramp = (t - starts["squeeze"]) / phases.squeeze_s
-            command = current + ramp * squeeze
+                ramp = min(1.0, (t - starts["squeeze"]) / phases.squeeze_s)
+            offsets = ramp * squeeze
         else:
-            command = current
+            offsets = np.zeros(len(JOINT_NAMES))
+        command = current + offsets
+        if phase == "release" and release_rel is None:
+            # Slip and rotation count from the moment the support goes.
+            release_rel = _object_state(data, object_id, hand_root)[1]
+            release_quat = _relative_quat(data, object_id, hand_root)
+        if phase == "hold":
+            hold_ticks += 1
+            hold_complete += not missing_contacts(scenario.grasp, snapshot.parts)
+            hold_forces.append([snapshot.force[d] for d in DIGITS])
+        if phase == "disturb":
+            if end_hold is None:
+                end_hold = (
+                    data.xpos[object_id].copy(),
+                    _object_state(data, object_id, hand_root)[1],
+                    _relative_quat(data, object_id, hand_root),
+                )
+                epsilon = ferrari_canny(
+                    snapshot.points,
+                    snapshot.normals,
+                    data.xipos[object_id],
+                    reader.friction,
+                    object_length,
+                )
+                end_parts = sorted(snapshot.parts)
+            turn = int((t - starts["disturb"]) / scenario.success.disturbance_s + 1e-9)
+            model.opt.gravity[:] = np.linalg.norm(gravity) * DISTURBANCE_DIRECTIONS[min(5, turn)]
+            moved = _object_state(data, object_id, hand_root)[1] - end_hold[1]
+            disturbance_mm = max(disturbance_mm, float(np.linalg.norm(moved)) * 1000.0)
         if not np.all(np.isfinite(command)):
             reason = f"non-finite joint target at t={t:.3f} s"
             break
@@ -383,7 +520,7 @@ def run_scenario(
                 data.eq_active[hold_eq] = 0
         if phase in ("lift", "hold"):
             if lift_start_obj is None:
-                lift_start_obj, lift_start_rel = _object_state(data, object_id, hand_root)
+                lift_start_obj = data.xpos[object_id].copy()
             rise = phases.lift_m * minimum_jerk((t - starts["lift"]) / phases.lift_s)
             data.mocap_pos[mocap] = mocap_start + np.array([0.0, 0.0, rise])
 
@@ -408,6 +545,7 @@ def run_scenario(
     else:
         tick = n_ticks
 
+    model.opt.gravity[:] = gravity
     if not reason and not np.all(np.isfinite(data.qpos)):
         reason = "NaN in the state"
     steps_done = (tick if reason else n_ticks) * substeps
@@ -415,18 +553,43 @@ def run_scenario(
 
     lift = math.nan
     slip = math.nan
+    rotation = math.nan
     contacts = _hand_object_contacts(data, hand_geom, object_geom)
+    if not reason and end_hold is None:
+        # No disturbance test: the hold ends the run.
+        end_hold = (
+            data.xpos[object_id].copy(),
+            _object_state(data, object_id, hand_root)[1],
+            _relative_quat(data, object_id, hand_root),
+        )
+        end_parts = sorted(reader.read(data).parts)
+    contact_fraction = hold_complete / hold_ticks if hold_ticks else 0.0
     if not reason:
-        end_obj, end_rel = _object_state(data, object_id, hand_root)
-        if lift_start_obj is None or lift_start_rel is None:
+        if lift_start_obj is None or release_rel is None or release_quat is None:
             reason = "the run ended before the lift"
         else:
-            lift = float(end_obj[2] - lift_start_obj[2])
-            slip = float(np.linalg.norm(end_rel - lift_start_rel) * 1000.0)
+            assert end_hold is not None
+            lift = float(end_hold[0][2] - lift_start_obj[2])
+            slip = float(np.linalg.norm(end_hold[1] - release_rel) * 1000.0)
+            rotation = _angle_deg(release_quat, end_hold[2])
             crit = scenario.success
             problems = []
             if contacts == 0:
                 problems.append("the object is not touching the hand")
+            missing = missing_contacts(scenario.grasp, end_parts)
+            if contact_fraction < crit.min_contact_fraction:
+                problems.append(
+                    f"the grasp's contacts in {contact_fraction:.0%} of the hold "
+                    f"< {crit.min_contact_fraction:.0%}"
+                    + (f" (missing at its end: {', '.join(missing)})" if missing else "")
+                )
+            if rotation > crit.max_rotation_deg:
+                problems.append(f"turned {rotation:.0f} deg > {crit.max_rotation_deg:.0f} deg")
+            if disturbance_mm > crit.max_disturbance_mm:
+                problems.append(
+                    f"the disturbance moved it {disturbance_mm:.0f} mm "
+                    f"> {crit.max_disturbance_mm:.0f} mm"
+                )
             if lift < crit.min_lift_m:
                 problems.append(f"lifted {lift * 100:.1f} cm < {crit.min_lift_m * 100:.1f} cm")
             if slip > crit.max_slip_mm:
@@ -438,6 +601,8 @@ def run_scenario(
             reason = "; ".join(problems)
     success = not reason
     wall = time.perf_counter() - wall_start
+    forces = np.median(np.asarray(hold_forces), axis=0) if hold_forces else np.zeros(len(DIGITS))
+    total_force = float(forces.sum())
 
     log = None
     if logging and log_qpos:
@@ -470,6 +635,14 @@ def run_scenario(
         phase_times=starts,
         log=log,
         model=model,
+        fingers_in_contact=tuple(d for d in DIGITS if d in end_parts),
+        contact_fraction=contact_fraction,
+        normal_force_n=dict(zip(DIGITS, (float(f) for f in forces), strict=True)),
+        total_normal_force_n=total_force,
+        force_per_weight=total_force / weight if weight > 0 else math.nan,
+        rotation_deg=rotation,
+        disturbance_mm=disturbance_mm if end_hold is not None else math.nan,
+        epsilon=epsilon,
     )
 
 
@@ -480,6 +653,24 @@ def _object_state(
     pos = data.xpos[object_id].copy()
     rel = data.xmat[hand_root].reshape(3, 3).T @ (pos - data.xpos[hand_root])
     return pos, rel
+
+
+def _relative_quat(data: mujoco.MjData, object_id: int, hand_root: int) -> np.ndarray:
+    """The object's orientation in the palm's frame."""
+    inverse = np.zeros(4)
+    mujoco.mju_negQuat(inverse, data.xquat[hand_root])
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, inverse, data.xquat[object_id])
+    return quat
+
+
+def _angle_deg(before: np.ndarray, after: np.ndarray) -> float:
+    """The angle of the rotation from one orientation to another, degrees."""
+    inverse = np.zeros(4)
+    mujoco.mju_negQuat(inverse, before)
+    delta = np.zeros(4)
+    mujoco.mju_mulQuat(delta, after, inverse)
+    return float(np.degrees(2.0 * np.arccos(min(1.0, abs(float(delta[0]))))))
 
 
 def _deepest(data: mujoco.MjData, hand_geom: np.ndarray, object_geom: np.ndarray) -> float:

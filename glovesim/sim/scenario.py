@@ -29,7 +29,7 @@ from typing import Any
 
 from glovesim.errors import ScenarioError
 from glovesim.joints import FINGERS
-from glovesim.sim.grip import GripSettings
+from glovesim.sim.grip import GRIP_MODES, GripSettings
 
 __all__ = [
     "PLACEMENTS",
@@ -430,10 +430,10 @@ def _grip(sec: _Section) -> GripSection:
             raise sec.error("fingers", f"expected distinct names of {', '.join(FINGERS)}")
         fingers = tuple(fingers)
     result = GripSection(
+        mode=sec.string("mode", d.mode, choices=GRIP_MODES),
         safety_margin=sec.number("safety_margin", d.safety_margin, low=1.0, high=20.0),
         min_finger_n=sec.number("min_finger_n", d.min_finger_n, low=0.0, high=50.0),
-        max_squeeze_deg=sec.number("max_squeeze_deg", d.max_squeeze_deg, low=0.0, high=60.0),
-        max_backoff_deg=sec.number("max_backoff_deg", d.max_backoff_deg, low=0.0, high=60.0),
+        max_offset_deg=sec.number("max_offset_deg", d.max_offset_deg, low=0.0, high=60.0),
         gain=sec.number("gain", d.gain, low=0.0, high=100.0),
         close_rate_deg_s=sec.number("close_rate_deg_s", d.close_rate_deg_s, low=0.0, high=1000.0),
         fingers=fingers,
