@@ -1,0 +1,45 @@
+"""The grip force loop: targets scaled to the load, closing until contact, pressing to target."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from glovesim.joints import JOINT_NAMES
+from glovesim.sim.grip import GripController, GripSettings
+
+
+def _directions(value: float = 1.0) -> dict[str, np.ndarray]:
+    return {f: np.full(len(JOINT_NAMES), value) for f in ("thumb", "index", "middle")}
+
+
+def test_targets_follow_weight_and_friction() -> None:
+    light = GripController("tripod", mass_kg=0.03, friction=0.8)
+    heavy = GripController("tripod", mass_kg=0.6, friction=0.4)
+    assert heavy.total_target_n == pytest.approx(light.total_target_n * 40.0)
+    assert light.target_n["index"] == pytest.approx(GripSettings().min_finger_n)
+    # The thumb opposes index and middle: half the grasp's force.
+    assert heavy.target_n["thumb"] == pytest.approx(2 * heavy.target_n["index"])
+
+
+def test_a_free_finger_closes_and_a_pressing_one_settles_at_its_target() -> None:
+    grip = GripController("precision", mass_kg=0.012, friction=0.8)
+    offsets = grip.update({"thumb": 0.0, "index": 0.0}, _directions(), 0.1, squeezing=True)
+    assert offsets[JOINT_NAMES.index("index_pip")] == pytest.approx(4.0)
+    target = grip.target_n["index"]
+    before = grip.offset_deg.copy()
+    grip.update({"thumb": target, "index": target}, _directions(), 0.1, squeezing=True)
+    assert np.allclose(grip.offset_deg, before)
+    grip.update({"thumb": 5.0, "index": 5.0}, _directions(), 0.1, squeezing=True)
+    assert np.all(
+        grip.offset_deg[[JOINT_NAMES.index("index_pip")]] < before[JOINT_NAMES.index("index_pip")]
+    )
+
+
+def test_before_the_squeeze_only_backing_off_acts_and_offsets_are_bounded() -> None:
+    grip = GripController("precision", mass_kg=0.012, friction=0.8)
+    grip.update({"thumb": 0.0, "index": 0.0}, _directions(), 1.0, squeezing=False)
+    assert np.all(grip.offset_deg == 0.0)
+    for _ in range(100):
+        grip.update({"thumb": 0.0, "index": 0.0}, _directions(), 1.0, squeezing=True)
+    assert np.abs(grip.offset_deg).max() == pytest.approx(GripSettings().max_offset_deg)
