@@ -4,7 +4,7 @@ Each command is a pair: `_<name>_arguments(parser)` declares its arguments and `
 calls one library function and prints its result. Heavy imports (MuJoCo, pyserial) happen
 inside the command that needs them, so `glovesim estimate` starts fast. The families:
 estimation (calibrate, estimate, score), synthetic (synth, sense, experiment), glove (emulate,
-record, teleop), simulation (run).
+record, teleop), simulation (run, scenarios).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from glovesim import __version__
 from glovesim.cli import estimation, glove, simulation, synthetic
 from glovesim.cli._command import Command
 from glovesim.errors import GlovesimError
@@ -34,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="A testbed for cheap data gloves: DG5 VHand -> joint-angle estimator -> "
         "MuJoCo hand.",
     )
+    parser.add_argument("--version", action="version", version=f"glovesim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for command in COMMANDS:
         child = sub.add_parser(command.name, help=command.help, description=command.help)

@@ -56,9 +56,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from glovesim.errors import ScenarioError, SimulationError
+from glovesim.errors import SimulationError
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
-from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -79,13 +78,7 @@ _HAND_ROOT = "palm"
 def _resolve_scenario(scenario: str | Path | Scenario) -> Scenario:
     if isinstance(scenario, Scenario):
         return scenario
-    text = str(scenario)
-    path = Path(text)
-    if not text.endswith(".toml") and path.parent == Path("."):
-        path = SCENARIOS_DIR / f"{text}.toml"
-        if not path.is_file():
-            raise ScenarioError(f"no scenario '{text}' in {SCENARIOS_DIR}")
-    return load_scenario(path)
+    return load_scenario(scenario)  # a file, or a packaged scenario by name ("paper/power")
 
 
 class GraspEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -530,13 +530,17 @@ def render_result(result: RunResult, path: str | Path) -> Path:
     )
 
 
-def run_path(path: str | Path, *, render: str | Path | None = None) -> list[RunResult]:
-    """Run a scenario file, or every *.toml of a folder in name order; with `render`, write a
-    picture or video of the (single) scenario's run."""
+def run_path(
+    path: str | Path, *, render: str | Path | None = None, allow_outside: bool = False
+) -> list[RunResult]:
+    """Run a scenario file, or every *.toml of a folder in name order (or a packaged scenario
+    or folder by name); with `render`, write a picture or video of the (single) scenario's
+    run. `allow_outside` lets the scenarios read files outside their folder."""
     files = scenario_files(path)
     if render is not None and len(files) != 1:
         raise GlovesimError(f"--render takes one scenario file, {path} holds {len(files)}")
-    results = [run_scenario(file, log_fps=LOG_FPS if render else None) for file in files]
+    scenarios = [load_scenario(file, allow_outside=allow_outside) for file in files]
+    results = [run_scenario(s, log_fps=LOG_FPS if render else None) for s in scenarios]
     if render is not None:
         render_result(results[0], render)
     return results

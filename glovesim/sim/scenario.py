@@ -14,6 +14,9 @@ Sections (scenarios/power.toml is a commented example):
   [squeeze]            degrees added to flexion targets after closing (a grasp past contact)
   [success]            the criteria
   [physics]            optional: the simulation step for this run (default: the model's 2 ms)
+
+Paths are relative to the scenario file and must stay under its folder or the packaged assets
+unless the caller allows otherwise (glovesim.sim.confinement; `glovesim run --allow-outside`).
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ from typing import Any
 
 from glovesim.errors import ScenarioError
 from glovesim.joints import FINGERS
+from glovesim.paths import packaged_scenario
+from glovesim.sim.confinement import allowed_roots, check_mjcf, confine
 
 __all__ = [
     "SOURCE_KINDS",
@@ -291,7 +296,7 @@ def _hand(sec: _Section) -> HandSection:
     return result
 
 
-def _source(sec: _Section, base: Path | None) -> SourceSection:
+def _source(sec: _Section, base: Path | None, allow_outside: bool) -> SourceSection:
     kind = sec.string("kind", _REQUIRED, choices=SOURCE_KINDS)
     subject = sec.string("subject", "average")
     if subject != "average" and not (
@@ -306,7 +311,10 @@ def _source(sec: _Section, base: Path | None) -> SourceSection:
         path = Path(file)
         if not path.is_absolute() and base is not None:
             path = base / path
-        file_path: Path | None = path
+        roots = allowed_roots(base or Path.cwd())
+        file_path: Path | None = confine(
+            path, roots, sec.where, "[source].file", allow_outside=allow_outside
+        )
     else:
         if file is not None:
             raise sec.error("file", f"only a 'recording' source reads a file (kind = '{kind}')")
@@ -330,7 +338,7 @@ def _source(sec: _Section, base: Path | None) -> SourceSection:
     return result
 
 
-def _estimator(sec: _Section, base: Path | None) -> EstimatorSection:
+def _estimator(sec: _Section, base: Path | None, allow_outside: bool) -> EstimatorSection:
     method = sec.string("method", "paper")
     from glovesim.estimators import ESTIMATORS
 
@@ -341,7 +349,10 @@ def _estimator(sec: _Section, base: Path | None) -> EstimatorSection:
         path = Path(calibration)
         if not path.is_absolute() and base is not None:
             path = base / path
-        calibration = path
+        roots = allowed_roots(base or Path.cwd())
+        calibration = confine(
+            path, roots, sec.where, "[estimator].calibration", allow_outside=allow_outside
+        )
     result = EstimatorSection(
         method=method, calibration=calibration, trials=sec.integer("trials", 10, low=2)
     )
@@ -397,8 +408,16 @@ def _physics(sec: _Section) -> PhysicsSection:
     return PhysicsSection(timestep_s=timestep)
 
 
-def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None) -> Scenario:
-    """Validate an already-parsed TOML document (`where` names it in errors)."""
+def parse_scenario(
+    payload: dict[str, Any],
+    where: str,
+    base: Path | None = None,
+    *,
+    allow_outside: bool = False,
+) -> Scenario:
+    """Validate an already-parsed TOML document (`where` names it in errors). Relative paths
+    are taken from `base` (default: the working directory), and every path must stay under it
+    or the packaged assets unless `allow_outside`."""
     from glovesim.subjects import ADL_GRASPS
 
     top = _Section(where, "", payload)
@@ -418,16 +437,23 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
             sections[key] = _Section(where, key, {})
     top.finish()
     obj = _object(sections["object"])
-    if obj.name.endswith(".xml") and base is not None and not Path(obj.name).is_absolute():
-        obj = ObjectSection(str(base / obj.name), obj.position, obj.euler, obj.support)
     from glovesim.sim.hand import OBJECTS
 
-    if obj.name not in OBJECTS and not Path(obj.name).is_file():
-        raise ScenarioError(
-            f"{where}: [object].name: '{obj.name}' is neither one of {', '.join(OBJECTS)} "
-            "nor an existing MJCF file"
-        )
-    source = _source(sections["source"], base)
+    if obj.name not in OBJECTS:
+        # Not a packaged object: an MJCF path, relative to the scenario, confined like all.
+        model = Path(obj.name)
+        if base is not None and not model.is_absolute():
+            model = base / model
+        roots = allowed_roots(base or Path.cwd())
+        confine(model, roots, where, "[object].name", allow_outside=allow_outside)
+        if not model.is_file():
+            raise ScenarioError(
+                f"{where}: [object].name: '{obj.name}' is neither one of {', '.join(OBJECTS)} "
+                "nor an existing MJCF file"
+            )
+        check_mjcf(model, roots, where, "[object].name", allow_outside=allow_outside)
+        obj = ObjectSection(str(model), obj.position, obj.euler, obj.support)
+    source = _source(sections["source"], base, allow_outside)
     if source.kind == "reference" and "estimator" in payload:
         # Harmless but misleading: say so rather than silently ignore it.
         raise ScenarioError(
@@ -440,7 +466,7 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
         object=obj,
         hand=_hand(sections["hand"]),
         source=source,
-        estimator=_estimator(sections["estimator"], base),
+        estimator=_estimator(sections["estimator"], base, allow_outside),
         phases=_phases(sections["phases"]),
         squeeze=_squeeze(sections["squeeze"]),
         success=_success(sections["success"]),
@@ -449,9 +475,10 @@ def parse_scenario(payload: dict[str, Any], where: str, base: Path | None = None
     )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate one scenario file."""
-    path = Path(path)
+def load_scenario(path: str | Path, *, allow_outside: bool = False) -> Scenario:
+    """Read and validate one scenario file (or packaged scenario, by name: "paper/power");
+    `allow_outside` lets its paths leave its folder."""
+    path = _named(Path(path))
     where = str(path)
     try:
         text = path.read_bytes().decode("utf-8")
@@ -465,13 +492,17 @@ def load_scenario(path: str | Path) -> Scenario:
         payload = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: not valid TOML: {error}") from None
-    scenario = parse_scenario(payload, where, base=path.resolve().parent)
+    scenario = parse_scenario(
+        payload, where, base=path.resolve().parent, allow_outside=allow_outside
+    )
     return Scenario(**{**scenario.__dict__, "path": path})
 
 
 def scenario_files(path: str | Path) -> list[Path]:
-    """The scenario files a path names: the file itself, or a folder's *.toml, sorted."""
-    path = Path(path)
+    """The scenario files a path names: the file itself, or a folder's *.toml, sorted. A path
+    that does not exist may name a packaged scenario or folder ("power", "paper/power",
+    "paper"; glovesim.paths.packaged_scenario)."""
+    path = _named(Path(path))
     if path.is_dir():
         files = sorted(path.glob("*.toml"))
         if not files:
@@ -480,3 +511,11 @@ def scenario_files(path: str | Path) -> list[Path]:
     if not path.exists():
         raise ScenarioError(f"{path}: no such scenario file or folder")
     return [path]
+
+
+def _named(path: Path) -> Path:
+    """A path as given, or, where nothing exists there and it has no suffix, the packaged
+    scenario of that name (a file of the user's always wins over a packaged one)."""
+    if path.exists() or path.suffix:
+        return path
+    return packaged_scenario(path.as_posix())
