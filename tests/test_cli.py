@@ -139,3 +139,54 @@ def test_python_dash_m_and_help():
         check=True,
     )
     assert "paper" in result.stdout and "--dip-ratio" in result.stdout
+
+
+def test_version(capsys):
+    import glovesim
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"glovesim {glovesim.__version__}"
+
+
+def test_scenarios_lists_the_packaged_ones(capsys):
+    assert main(["scenarios"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["name", "grasp", "source", "description"]
+    power = next(line for line in lines if line.startswith("power "))
+    assert power.split()[1:3] == ["power", "reference"]
+    paper = next(line for line in lines if line.startswith("paper/power "))
+    assert "synthetic average, paper estimator" in paper and "drink can" in paper
+    assert main(["scenarios", "--json"]) == 0
+    entries = json.loads(capsys.readouterr().out)
+    assert len(entries) == 10 and {"name", "grasp", "source", "description", "path"} <= set(
+        entries[0]
+    )
+
+
+def test_run_a_packaged_scenario_by_name_from_anywhere(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "power", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["scenario"] == "power" and result["success"] is True
+    assert main(["run", "pwer"]) == 2
+    assert "nor a packaged scenario" in capsys.readouterr().err
+
+
+def test_run_refuses_an_object_outside_unless_allowed(tmp_path, capsys):
+    from glovesim.paths import MJCF_DIR, SCENARIOS_DIR
+
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "ball.xml").write_bytes(
+        (MJCF_DIR / "objects" / "ball.xml").read_bytes()
+    )
+    (tmp_path / "mine").mkdir()
+    scenario = tmp_path / "mine" / "tripod.toml"
+    text = (SCENARIOS_DIR / "tripod.toml").read_text(encoding="utf-8")
+    scenario.write_text(text.replace('name = "ball"', 'name = "../elsewhere/ball.xml"', 1))
+    assert main(["run", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert "tripod.toml: [object].name: '../elsewhere/ball.xml'" in err and "outside" in err
+    assert err.count("\n") == 1
+    assert main(["run", str(scenario), "--allow-outside"]) == 0

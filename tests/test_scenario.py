@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from glovesim.errors import ScenarioError
-from glovesim.paths import SCENARIOS_DIR
+from glovesim.paths import MJCF_DIR, SCENARIOS_DIR
 from glovesim.sim.scenario import load_scenario, parse_scenario, scenario_files
 from glovesim.subjects import ADL_GRASPS
 
@@ -162,3 +162,75 @@ def test_paths_in_a_scenario_are_relative_to_its_file(tmp_path: Path) -> None:
     scenario = load_scenario(path)
     assert scenario.source.file == tmp_path / "data" / "session.csv"
     assert scenario.estimator.calibration == tmp_path / "calib.json"
+
+
+def _scenario_in(folder: Path, obj: str, extra: str = "") -> Path:
+    """The power scenario, written into `folder` with another [object].name (and extra TOML)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    text = POWER.read_text(encoding="utf-8").replace('name = "can"', f'name = "{obj}"', 1)
+    path = folder / "mine.toml"
+    path.write_text(text + extra, encoding="utf-8")
+    return path
+
+
+def test_an_object_outside_the_scenarios_folder_is_refused(tmp_path: Path) -> None:
+    can = (MJCF_DIR / "objects" / "can.xml").read_text(encoding="utf-8")
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "can.xml").write_text(can, encoding="utf-8")
+    for name in ("/etc/passwd", "../elsewhere/can.xml", str(tmp_path / "elsewhere" / "can.xml")):
+        path = _scenario_in(tmp_path / "mine", name)
+        with pytest.raises(ScenarioError, match=r"mine\.toml: \[object\]\.name: .*outside"):
+            load_scenario(path)
+    loaded = load_scenario(path, allow_outside=True)
+    assert Path(loaded.object.name).resolve() == (tmp_path / "elsewhere" / "can.xml").resolve()
+    # Inside the folder, or a packaged model, is fine; so is a symlink that stays inside.
+    (tmp_path / "mine" / "can.xml").write_text(can, encoding="utf-8")
+    assert load_scenario(_scenario_in(tmp_path / "mine", "can.xml")).object.name.endswith("can.xml")
+    packaged = MJCF_DIR / "objects" / "can.xml"
+    assert load_scenario(_scenario_in(tmp_path / "mine", str(packaged))).object.name
+    (tmp_path / "mine" / "link.xml").symlink_to(tmp_path / "elsewhere" / "can.xml")
+    with pytest.raises(ScenarioError, match="outside"):
+        load_scenario(_scenario_in(tmp_path / "mine", "link.xml"))
+
+
+def test_an_object_whose_include_leaves_the_folder_is_refused(tmp_path: Path) -> None:
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "obj.xml").write_text('<mujoco><include file="/etc/hostname"/></mujoco>')
+    with pytest.raises(ScenarioError, match=r"mine\.toml: \[object\]\.name: obj\.xml <include"):
+        load_scenario(_scenario_in(tmp_path / "mine", "obj.xml"))
+
+
+@pytest.mark.parametrize(
+    ("replace", "extra", "field"),
+    [
+        (('kind = "reference"', 'kind = "recording"\nfile = "../x.csv"'), "", r"\[source\]\.file"),
+        (
+            ('kind = "reference"', 'kind = "synthetic"'),
+            '\n[estimator]\ncalibration = "/etc/calib.json"\n',
+            r"\[estimator\]\.calibration",
+        ),
+    ],
+)
+def test_a_recording_or_calibration_outside_is_refused(
+    tmp_path: Path, replace: tuple[str, str], extra: str, field: str
+) -> None:
+    text = POWER.read_text(encoding="utf-8").replace(*replace) + extra
+    path = tmp_path / "mine.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError, match=rf"mine\.toml: {field}: .*outside"):
+        load_scenario(path)
+    assert load_scenario(path, allow_outside=True)
+
+
+def test_packaged_scenarios_load_by_name_and_a_local_file_wins(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("power").path == SCENARIOS_DIR / "power.toml"
+    assert load_scenario("paper/power").source.kind == "synthetic"
+    assert [p.stem for p in scenario_files("paper")] == sorted(ADL_GRASPS)
+    with pytest.raises(ScenarioError, match="nor a packaged scenario .known: extension"):
+        scenario_files("powr")
+    with pytest.raises(ScenarioError, match="nor a packaged scenario"):
+        load_scenario("../scenarios/power")
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "paper" / "mine.toml").write_text(POWER.read_text(encoding="utf-8"))
+    assert scenario_files("paper") == [Path("paper") / "mine.toml"]

@@ -52,11 +52,18 @@ def _outside_error(where: str, field: str, value: str, path: Path, roots: Sequen
 
 
 def confine(
-    path: Path, roots: Sequence[Path], where: str, field: str, *, allow_outside: bool = False
+    path: Path,
+    roots: Sequence[Path],
+    where: str,
+    field: str,
+    *,
+    written: str | None = None,
+    allow_outside: bool = False,
 ) -> Path:
-    """`path` itself, once its resolved form (symlinks followed) is under one of `roots`."""
+    """`path` itself, once its resolved form (symlinks followed) is under one of `roots`.
+    `written`: the value as the scenario wrote it, for the error (default: `path`)."""
     if not allow_outside and not _inside(path, roots):
-        raise ScenarioError(_outside_error(where, field, str(path), path, roots))
+        raise ScenarioError(_outside_error(where, field, written or str(path), path, roots))
     return path
 
 

@@ -313,7 +313,7 @@ def _source(sec: _Section, base: Path | None, allow_outside: bool) -> SourceSect
             path = base / path
         roots = allowed_roots(base or Path.cwd())
         file_path: Path | None = confine(
-            path, roots, sec.where, "[source].file", allow_outside=allow_outside
+            path, roots, sec.where, "[source].file", written=file, allow_outside=allow_outside
         )
     else:
         if file is not None:
@@ -350,8 +350,9 @@ def _estimator(sec: _Section, base: Path | None, allow_outside: bool) -> Estimat
         if not path.is_absolute() and base is not None:
             path = base / path
         roots = allowed_roots(base or Path.cwd())
+        field = "[estimator].calibration"
         calibration = confine(
-            path, roots, sec.where, "[estimator].calibration", allow_outside=allow_outside
+            path, roots, sec.where, field, written=calibration, allow_outside=allow_outside
         )
     result = EstimatorSection(
         method=method, calibration=calibration, trials=sec.integer("trials", 10, low=2)
@@ -445,13 +446,14 @@ def parse_scenario(
         if base is not None and not model.is_absolute():
             model = base / model
         roots = allowed_roots(base or Path.cwd())
-        confine(model, roots, where, "[object].name", allow_outside=allow_outside)
+        field = "[object].name"
+        confine(model, roots, where, field, written=obj.name, allow_outside=allow_outside)
         if not model.is_file():
             raise ScenarioError(
                 f"{where}: [object].name: '{obj.name}' is neither one of {', '.join(OBJECTS)} "
                 "nor an existing MJCF file"
             )
-        check_mjcf(model, roots, where, "[object].name", allow_outside=allow_outside)
+        check_mjcf(model, roots, where, field, allow_outside=allow_outside)
         obj = ObjectSection(str(model), obj.position, obj.euler, obj.support)
     source = _source(sections["source"], base, allow_outside)
     if source.kind == "reference" and "estimator" in payload:
