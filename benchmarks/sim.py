@@ -1,15 +1,16 @@
 """Simulation speed: our hand holding an object against Menagerie's Shadow Hand, and the
 real-time factor of a whole scenario with the estimator in the loop.
 
-    python benchmarks/sim.py [--scenario power] [--steps 4000] [--repeats 3]
+    python benchmarks/sim.py [--scenario power] [--steps 4000] [--repeats 3] [--menagerie DIR]
 
 1. Steps per second while grasping. Our hand: the scenario's grasp is closed from the
    reference posture (glovesim/Grasp-v0 driven by its reference), lifted, and then mj_step is
    timed with the targets held while the hand-object contacts persist. Baseline: the Shadow
-   Hand (../shared/menagerie/shadow_hand/scene_right.xml, Apache-2.0) with its fingers closed
-   on the scene's ellipsoid, timed the same way in the same run. Both single-threaded,
-   interleaved, best of --repeats. Printed: steps/s each, contacts, ratio ours / Shadow.
-   Skipped with a message where ../shared is absent.
+   Hand of the MuJoCo Menagerie (shadow_hand/scene_right.xml, Apache-2.0; --menagerie names a
+   checkout of github.com/google-deepmind/mujoco_menagerie, by default the one in the shared
+   folder of glovesim.paths.shared_dir) with its fingers closed on the scene's ellipsoid, timed
+   the same way in the same run. Both single-threaded, interleaved, best of --repeats. Printed:
+   steps/s each, contacts, ratio ours / Shadow. Skipped with a message without a Menagerie.
 2. Real-time factor (simulated s / wall s; baseline: real time, 1.0) of the scenario with the
    paper's estimator: (a) `glovesim run`'s path (run_scenario: estimates the glove trial, then
    the phases), with and without the one-off setup (synthetic calibration, model build);
@@ -116,10 +117,9 @@ class ShadowHand:
         return _timed_steps(self.model, self.data, steps, lambda: self.object_contacts() > 0)
 
 
-def bench_grasp_steps(scenario: str, steps: int, repeats: int) -> None:
+def bench_grasp_steps(scenario: str, steps: int, repeats: int, menagerie: Path | None) -> None:
     print("== steps per second while holding an object (one thread, 2 ms steps)")
-    shared = shared_dir()
-    scene = None if shared is None else shared / "menagerie" / "shadow_hand" / "scene_right.xml"
+    scene = None if menagerie is None else menagerie / "shadow_hand" / "scene_right.xml"
     ours = OurHand(scenario)
     shadow = ShadowHand(scene) if scene is not None and scene.is_file() else None
     best: dict[str, tuple[float, float]] = {}
@@ -133,7 +133,7 @@ def bench_grasp_steps(scenario: str, steps: int, repeats: int) -> None:
     for name, (rate, contacts) in best.items():
         print(f"  {name:<26} {rate:>9.0f} steps/s   {contacts:4.1f} contacts")
     if shadow is None:
-        print("  Shadow Hand baseline skipped: ../shared/menagerie/shadow_hand is absent")
+        print(f"  Shadow Hand baseline skipped: no {scene or 'Menagerie'} (see --menagerie)")
         return
     ratio = best[ours.name][0] / best[shadow.name][0]
     print(f"  ratio ours / Shadow Hand: {ratio:.2f}x (target >= 1)")
@@ -221,9 +221,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", default="power", help="grasp scenario (default power)")
     parser.add_argument("--steps", type=int, default=4000, help="timed steps per repeat")
     parser.add_argument("--repeats", type=int, default=3)
+    shared = shared_dir()
+    parser.add_argument(
+        "--menagerie",
+        type=Path,
+        default=None if shared is None else shared / "menagerie",
+        help="a MuJoCo Menagerie checkout, for the Shadow Hand baseline",
+    )
     args = parser.parse_args(argv)
     print(f"mujoco {mujoco.__version__}, scenario {args.scenario}")
-    bench_grasp_steps(args.scenario, args.steps, args.repeats)
+    bench_grasp_steps(args.scenario, args.steps, args.repeats, args.menagerie)
     bench_realtime(args.scenario, args.repeats)
     return 0
 

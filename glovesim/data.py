@@ -1,4 +1,4 @@
-"""The interchange CSV of ../shared/docs/data-format.md: read, validate, write (atomically).
+"""The interchange CSV of docs/data-format.md: read, validate, write (atomically).
 
 Files whose name ends in .npz are the binary twin: the same columns, one array each, for
 recordings too large for CSV to be quick. They are loaded without pickle.

@@ -313,8 +313,9 @@ def reference_cohort(
     sensor_params: SensorModelParams | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> list[CohortSubject]:
-    """One subject per reference recording (angles only, such as ../shared/data/west): the
-    default DG5 model adds the sensor values, then patterns are split into calibration and test.
+    """One subject per reference recording (angles only, such as the West and Hogan CyberGlove
+    recordings of docs/experiment.md): the default DG5 model adds the sensor values, then
+    patterns are split into calibration and test.
 
     `test_on` defaults to every pattern not calibrated on. Each file gets its own glove, seeded
     from `seed` and the file's position."""

@@ -24,7 +24,7 @@ What the postures rest on (full discussion, with the numbers, in docs/synthetic-
   J. Motor Behavior 16(3)); between-subject posture variation in the spirit of Santello,
   Flanders and Soechting, J. Neuroscience 18(23), 1998.
 
-Conventions (../shared/docs/data-format.md): flexion positive, 0 = flat hand; `thumb_abd`
+Conventions (docs/data-format.md): flexion positive, 0 = flat hand; `thumb_abd`
 positive away from the palm; finger `_abd` positive toward the thumb side.
 """
 

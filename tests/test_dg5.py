@@ -9,9 +9,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from glovesim.glove import dg5
-from glovesim.paths import shared_dir
+from glovesim.paths import PROJECT_ROOT
 
-# ../shared/docs/dg5-protocol.md, "Captured packets (real glove, left hand, VHand 3.0)"
+# docs/dg5-protocol.md, "Captured packets (real glove, left hand, VHand 3.0)"
 CAPTURED = {
     0: "24 0a 0b 00 00 01 00 06 ff d6 05 20 3a 23",
     1: "24 0a 25 01 00 01 00 00 49 d4 00 00 7f dd ff ff fd d4 00 00 05 45 ff ff ff 1f 00 18 00 "
@@ -30,10 +30,10 @@ def packet(mode: int) -> bytes:
 
 
 def test_captured_packets_match_the_protocol_document():
-    root = shared_dir()
-    if root is None or not (root / "docs" / "dg5-protocol.md").exists():
-        pytest.skip("../shared/docs is not here")
-    text = (root / "docs" / "dg5-protocol.md").read_text()
+    document = PROJECT_ROOT / "docs" / "dg5-protocol.md"
+    if not document.is_file():
+        pytest.skip("docs/ is not here (not a source checkout)")
+    text = document.read_text(encoding="utf-8")
     found = dict(re.findall(r"^mode (\d): ((?:[0-9a-f]{2} ?)+)$", text, flags=re.M))
     assert {int(k): v.strip() for k, v in found.items()} == CAPTURED
 

@@ -1,6 +1,6 @@
 """The paper's estimator: a likelihood-weighted blend of per-pattern joint-angle formulas.
 
-Per representative pattern p (../shared/docs/method.md):
+Per representative pattern p (docs/estimator.md):
 - j2 of finger i is a cubic in its own sensor S_i (eq. 2);
 - j1 = k * j2, k = 2/3 by default (eq. 1), or fitted per pattern and finger;
 - j3 and every abduction joint are a linear regression on all five sensors (eq. 8);

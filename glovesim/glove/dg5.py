@@ -1,4 +1,4 @@
-"""The DG5 VHand 3.0 wire protocol (../shared/docs/dg5-protocol.md): a pure codec, no I/O.
+"""The DG5 VHand 3.0 wire protocol (docs/dg5-protocol.md): a pure codec, no I/O.
 
 Every packet, in both directions, is `'$'` type LEN payload CRC `'#'`, with LEN = payload
 length + 2 and CRC = the sum of every byte from `'$'` through the payload, modulo 256.

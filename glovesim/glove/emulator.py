@@ -1,7 +1,7 @@
 """An emulated DG5 on a pseudo-terminal: the whole serial path, exercised for real.
 
 `Emulator` opens a pty (os.openpty, raw mode), answers the DG5 commands of
-../shared/docs/dg5-protocol.md (start in any mode 0..5, stop, get id, set id, firmware version,
+docs/dg5-protocol.md (start in any mode 0..5, stop, get id, set id, firmware version,
 label, IMU calibration; a command with a wrong checksum is obeyed and counted, as the real glove
 does) and streams a source's sensor values at a fixed rate with a millisecond clock.
 
