@@ -1,0 +1,796 @@
+"""One grasp episode, tick by tick: the engine under `glovesim run`, the gymnasium environment
+and live teleoperation.
+
+An Episode owns the MuJoCo state of one scenario setup (glovesim.sim.runner.prepare_scenario)
+and advances it one control tick (CONTROL_DT, 10 ms: the DG5's 100 Hz) per `tick()`; the physics
+steps inside a tick run inside MuJoCo (mj_step with nstep). Each tick:
+
+  1. the phase machine moves on when the tick's time reaches the next phase's start (entering
+     every phase it passes, in order);
+  2. the fingers get their joint targets: the caller's (`tick(targets_deg)`), else the phase's
+     script (`tick()`: the glove frame due now plus the phase's share of the squeeze);
+     a non-finite target ends the episode as a failure and never reaches data.ctrl;
+  3. the phase drives the world (wrist reach and lift, the support's release);
+  4. the state is logged at the log rate, the physics steps run;
+  5. the checks and the metrics: a new MuJoCo warning or a NaN ends the episode as a failure
+     with its reason (never an exception); the deepest hand-object contact is kept.
+
+Phases are data (`Phase`: name, duration and the callables that script it), built by
+`grasp_phases` for a scenario and `live_phases` for teleoperation:
+
+  settle   the object rests on its support; the hand waits open at the approach pose, holding
+           the glove's first frame
+  close    the glove signal closes the hand: each frame's angles become the actuator targets at
+           the frame's time (zero-order hold between frames, as a live glove would); with a
+           [hand].approach the wrist starts that far short and arrives during its last
+           approach_s (a hand that reaches while it shapes the grasp)
+  squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
+           little past contact: a position servo pushes with kp x how far its target lies
+           inside the object, so targets at the surface hold nothing)
+  release  the support goes (a held object's weld is switched off); the fingers alone hold it
+  lift     the wrist rises lift_m (10 cm) in lift_s (1 s) along a minimum-jerk profile
+  hold     the hand keeps still for hold_s (2 s)
+  live     (teleoperation) never ends: the fingers hold the last command, the wrist and the
+           object stay where the scenario puts them (a "held" object stays held)
+
+To add a phase, give `grasp_phases` one more `Phase(name, duration_s, frame=..., squeeze=...,
+drive=..., enter=...)`; to add a metric, extend `Metrics` and `Episode._measure` (every tick)
+or `Episode.result` (the end); success is judged in `judge` alone.
+
+Metrics: success; lift of the object; its slip relative to the palm from the start of the lift
+to the end; the deepest hand-object contact (from contact dist); hand-object contacts at the
+end; simulated and wall time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.sim.hand import (
+    MOCAP_BODY,
+    NOMINAL_HAND_LENGTH_M,
+    OBJECT_BODY,
+    OBJECT_HOLD,
+    HandActuators,
+    hand_qpos,
+)
+
+if TYPE_CHECKING:
+    from glovesim.sim.scenario import Scenario, SuccessSection
+    from glovesim.sources import GloveFrames
+
+__all__ = [
+    "CONTROL_DT",
+    "LIVE_PHASE",
+    "LOG_FPS",
+    "PHASES",
+    "Episode",
+    "Metrics",
+    "Phase",
+    "RunLog",
+    "RunResult",
+    "ScenarioSetup",
+    "grasp_phases",
+    "judge",
+    "live_phases",
+    "minimum_jerk",
+]
+
+PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold")
+LIVE_PHASE = "live"
+LOG_FPS = 30.0
+# Joint targets and the wrist are updated at 100 Hz, the DG5's rate.
+CONTROL_DT = 0.01
+# A hand that starts deeper than this inside its object is a badly posed scenario.
+INITIAL_OVERLAP_M = 0.001
+# Phase boundaries are sums of durations: a tick this close to one belongs to the next phase.
+_PHASE_EPS = 1e-9
+_HAND_ROOT = "palm"
+
+
+def minimum_jerk(tau: float) -> float:
+    """The minimum-jerk profile from 0 to 1 over tau in [0, 1]: wrist reaches and lifts."""
+    tau = min(max(tau, 0.0), 1.0)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+
+@dataclass
+class ScenarioSetup:
+    """Everything a run needs, before the first step: the model, where things start, and the
+    joint targets of every glove frame (degrees, JOINT_NAMES order).
+
+    scenario is None only for a live session of the hand alone (teleop without a scenario)."""
+
+    scenario: Scenario | None
+    model: mujoco.MjModel
+    frames: GloveFrames
+    targets: np.ndarray
+    method: str | None
+    hand_length_m: float
+    hand_pos: np.ndarray
+    hand_quat: np.ndarray
+
+
+@dataclass
+class RunLog:
+    """States at a video frame rate, for pictures and videos (glovesim.sim.render).
+
+    qpos: (T, nq); reference_qpos: (T, nq) with the hand at the reference posture where the
+    source has one, else None; mocap_pos / mocap_quat: (T, nmocap, 3|4); phase: per frame."""
+
+    fps: float
+    time: np.ndarray
+    qpos: np.ndarray
+    mocap_pos: np.ndarray
+    mocap_quat: np.ndarray
+    reference_qpos: np.ndarray | None
+    phase: list[str]
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    path: str | None
+    grasp: str
+    source: str
+    method: str | None
+    success: bool
+    reason: str
+    lift_m: float
+    slip_mm: float
+    max_penetration_mm: float
+    contacts: int
+    sim_time_s: float
+    wall_time_s: float
+    steps: int
+    setup_s: float = 0.0
+    timestep_s: float = 0.0
+    phase_times: dict[str, float] = field(default_factory=dict)
+    log: RunLog | None = None
+    model: mujoco.MjModel | None = None
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated time over the whole wall time (setup included)."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    @property
+    def loop_realtime_factor(self) -> float:
+        """Simulated time over the wall time of the phases alone (setup excluded)."""
+        loop = self.wall_time_s - self.setup_s
+        return self.sim_time_s / loop if loop > 0 else math.inf
+
+    def to_dict(self) -> dict[str, Any]:
+        def num(value: float, digits: int) -> float | None:
+            return round(float(value), digits) if math.isfinite(value) else None
+
+        return {
+            "scenario": self.scenario,
+            "path": self.path,
+            "grasp": self.grasp,
+            "source": self.source,
+            "method": self.method,
+            "success": self.success,
+            "reason": self.reason,
+            "lift_m": num(self.lift_m, 4),
+            "slip_mm": num(self.slip_mm, 2),
+            "max_penetration_mm": num(self.max_penetration_mm, 3),
+            "contacts": self.contacts,
+            "sim_time_s": num(self.sim_time_s, 3),
+            "wall_time_s": num(self.wall_time_s, 3),
+            "realtime_factor": num(self.realtime_factor, 1),
+            "setup_s": num(self.setup_s, 3),
+            "loop_realtime_factor": num(self.loop_realtime_factor, 1),
+            "steps": self.steps,
+            "timestep_s": self.timestep_s,
+            "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
+        }
+
+
+# --- phases ------------------------------------------------------------------------------------
+
+FrameRule = Callable[["Episode", float], int]
+ShareRule = Callable[["Episode", float], float]
+DriveRule = Callable[["Episode", float], None]
+EnterRule = Callable[["Episode"], None]
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One stretch of an episode. Every callable gets the episode and the tick's time t (s
+    since the episode began; `episode.phase_start(name)` gives where a phase began).
+
+    frame: which glove frame's targets the fingers follow (an index into setup.targets);
+        None: they hold the last command (live).
+    squeeze: the share (0..1) of the scenario's squeeze offsets added to those targets; None
+        adds none.
+    drive: what the phase does to the world each tick besides the fingers (the wrist's mocap
+        body, forces), before the physics steps.
+    enter: once, at the first tick of the phase (or when a tick passes it)."""
+
+    name: str
+    duration_s: float
+    frame: FrameRule | None = None
+    squeeze: ShareRule | None = None
+    drive: DriveRule | None = None
+    enter: EnterRule | None = None
+
+
+def _first_frame(episode: Episode, t: float) -> int:
+    return 0
+
+
+def _glove_frame(episode: Episode, t: float) -> int:
+    """The frame due at t (zero-order hold: the latest frame whose time has come)."""
+    tc = t - episode.phase_start("close")
+    due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
+    return max(due, 0)
+
+
+def _last_frame(episode: Episode, t: float) -> int:
+    return len(episode.frame_t) - 1
+
+
+def _squeeze_ramp(episode: Episode, t: float) -> float:
+    squeeze_s = episode.scenario_phases.squeeze_s
+    if squeeze_s > 0:
+        return (t - episode.phase_start("squeeze")) / squeeze_s
+    return 1.0
+
+
+def _squeezed(episode: Episode, t: float) -> float:
+    return 1.0
+
+
+def _reach(episode: Episode, t: float) -> None:
+    """The wrist travels in from [hand].approach short of the approach pose, arriving when the
+    squeeze begins."""
+    if not episode.reaching:
+        return
+    approach_s = episode.approach_s
+    reach_start = episode.phase_start("squeeze") - approach_s
+    tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
+    episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
+        1.0 - minimum_jerk(tau)
+    )
+
+
+def _at_approach_pose(episode: Episode, t: float) -> None:
+    if episode.reaching:
+        episode.data.mocap_pos[episode.mocap] = episode.mocap_start
+
+
+def _release_support(episode: Episode) -> None:
+    episode.release_support()
+
+
+def _start_lift(episode: Episode) -> None:
+    episode.metrics.mark_lift_start(episode.object_state())
+
+
+def _lift(episode: Episode, t: float) -> None:
+    """The wrist rises lift_m along a minimum-jerk profile (and stays up after it)."""
+    phases = episode.scenario_phases
+    rise = phases.lift_m * minimum_jerk((t - episode.phase_start("lift")) / phases.lift_s)
+    episode.data.mocap_pos[episode.mocap] = episode.mocap_start + np.array([0.0, 0.0, rise])
+
+
+def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
+    """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
+    timing = scenario.phases
+    return (
+        Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
+        Phase("close", close_s, frame=_glove_frame, drive=_reach),
+        Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, _at_approach_pose),
+        Phase("release", timing.release_s, _last_frame, _squeezed, enter=_release_support),
+        Phase("lift", timing.lift_s, _last_frame, _squeezed, _lift, _start_lift),
+        Phase("hold", timing.hold_s, _last_frame, _squeezed, _lift),
+    )
+
+
+def live_phases() -> tuple[Phase, ...]:
+    """Teleoperation: one phase that never ends, the fingers held at the last command."""
+    return (Phase(LIVE_PHASE, math.inf),)
+
+
+# --- metrics -----------------------------------------------------------------------------------
+
+
+@dataclass
+class Metrics:
+    """What an episode measures while it runs (Episode._measure, every tick)."""
+
+    max_penetration_m: float = 0.0
+    lift_start_pos: np.ndarray | None = None  # the object's centre when the lift began (world)
+    lift_start_rel: np.ndarray | None = None  # ... and in the palm's frame
+
+    def mark_lift_start(self, state: tuple[np.ndarray, np.ndarray]) -> None:
+        self.lift_start_pos, self.lift_start_rel = state
+
+
+def judge(
+    criteria: SuccessSection,
+    *,
+    contacts: int,
+    lift_m: float,
+    slip_mm: float,
+    max_penetration_mm: float,
+) -> str:
+    """Every failed criterion of a finished grasp, "; "-joined ("" when it succeeded)."""
+    problems = []
+    if contacts == 0:
+        problems.append("the object is not touching the hand")
+    if lift_m < criteria.min_lift_m:
+        problems.append(f"lifted {lift_m * 100:.1f} cm < {criteria.min_lift_m * 100:.1f} cm")
+    if slip_mm > criteria.max_slip_mm:
+        problems.append(f"slipped {slip_mm:.1f} mm > {criteria.max_slip_mm:.1f} mm")
+    if max_penetration_mm > criteria.max_penetration_mm:
+        problems.append(
+            f"penetration {max_penetration_mm:.2f} mm > {criteria.max_penetration_mm:.2f} mm"
+        )
+    return "; ".join(problems)
+
+
+def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:
+    offsets = np.zeros(len(JOINT_NAMES))
+    if scenario is None:
+        return offsets
+    for finger in FINGERS:
+        for joint in flexion_joints(finger):
+            offsets[JOINT_NAMES.index(joint)] = scenario.squeeze.degrees[finger]
+    return offsets
+
+
+def _warning_names(data: mujoco.MjData, before: np.ndarray) -> str:
+    counts = data.warning.number
+    names = [
+        mujoco.mjtWarning(index).name.removeprefix("mjWARN_")
+        for index in range(len(counts))
+        if counts[index] > before[index]
+    ]
+    return ", ".join(names) or "unknown"
+
+
+def _body_geoms(model: mujoco.MjModel, root: int) -> np.ndarray:
+    """Mask over geoms of `root` and its descendants."""
+    inside = np.zeros(model.nbody, dtype=bool)
+    for b in range(model.nbody):
+        a = b
+        while a > 0 and a != root:
+            a = int(model.body_parentid[a])
+        inside[b] = a == root
+    return inside[model.geom_bodyid]
+
+
+# --- the episode -------------------------------------------------------------------------------
+
+
+class Episode:
+    """One episode of a scenario setup, advanced a control tick at a time.
+
+    setup: from glovesim.sim.runner.prepare_scenario (or prepare_live).
+    log_fps: states kept for pictures and videos at about this rate; None keeps none (fastest).
+    configure: may change the compiled model before the episode (benchmarks, tests).
+    live: teleoperation: `live_phases()` instead of the scenario's grasp; never done unless it
+        fails. phases: any other schedule (default: `grasp_phases` of the setup's scenario).
+
+        episode = Episode(prepare_scenario(scenario))
+        episode.reset()
+        while not episode.done:
+            episode.tick()           # the scenario's own fingers; tick(targets_deg) for yours
+        result = episode.result()    # a RunResult, as `glovesim run` prints it
+    """
+
+    def __init__(
+        self,
+        setup: ScenarioSetup,
+        *,
+        log_fps: float | None = LOG_FPS,
+        configure: Callable[[mujoco.MjModel], None] | None = None,
+        live: bool = False,
+        phases: Sequence[Phase] | None = None,
+    ) -> None:
+        self._created = time.perf_counter()
+        self.setup = setup
+        scenario = setup.scenario
+        if scenario is None and not live:
+            raise ValueError("an episode without a scenario can only be live")
+        self.scenario = scenario
+        model = setup.model
+        if scenario is not None and scenario.physics.timestep_s is not None:
+            # The scenario's step (a setup may be shared between runs: setting it is idempotent).
+            model.opt.timestep = scenario.physics.timestep_s
+        if configure is not None:
+            configure(model)
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.actuators = HandActuators(model)
+        self.dt = float(model.opt.timestep)
+        # Controls change at the glove's rate, not every physics step: one Python tick per
+        # CONTROL_DT, the steps in between run inside MuJoCo (mj_step with nstep).
+        self.substeps = max(1, round(CONTROL_DT / self.dt))
+        self.tick_s = self.substeps * self.dt
+
+        self.frame_t = np.asarray(setup.frames.t, dtype=float)
+        self.targets = np.asarray(setup.targets, dtype=float)
+        self.squeeze = _squeeze_vector(scenario)
+        self.close_s = float(self.frame_t[-1]) + self.dt
+        if phases is None:
+            phases = live_phases() if live else grasp_phases(scenario, self.close_s)
+        self.phases: tuple[Phase, ...] = tuple(phases)
+        if not self.phases:
+            raise ValueError("an episode needs at least one phase")
+        self.live = live
+        self._starts: dict[str, float] = {}
+        clock = 0.0
+        for phase in self.phases:
+            self._starts[phase.name] = clock
+            clock += phase.duration_s
+        self.duration_s = clock
+        self.total_ticks: int | None = (
+            math.ceil(clock / self.tick_s) if math.isfinite(clock) else None
+        )
+
+        hand_root = model.body(_HAND_ROOT).id
+        self.hand_root = hand_root
+        self.hand_root_qpos = int(model.jnt_qposadr[model.body_jntadr[hand_root]])
+        self.object = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+        self.hand_geom = _body_geoms(model, hand_root)
+        self.object_geom = (
+            model.geom_bodyid == self.object if self.object >= 0 else np.zeros(model.ngeom, bool)
+        )
+        self.mocap = int(model.body_mocapid[model.body(MOCAP_BODY).id])
+        self.hold_eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, OBJECT_HOLD)
+        hand_scale = setup.hand_length_m / NOMINAL_HAND_LENGTH_M
+        approach = (0.0, 0.0, 0.0) if scenario is None or live else scenario.hand.approach
+        self.approach = hand_scale * np.asarray(approach)
+        self.approach_s = 0.0 if scenario is None else min(scenario.hand.approach_s, self.close_s)
+        self.reaching = bool(np.any(self.approach))
+        self.joint_qpos = model.jnt_qposadr[[model.joint(name).id for name in JOINT_NAMES]]
+        joint_range = model.jnt_range[[model.joint(name).id for name in JOINT_NAMES]]
+        reference = setup.frames.reference
+        self._reference_rad = (
+            None
+            if reference is None
+            else np.clip(np.radians(reference), joint_range[:, 0], joint_range[:, 1])
+        )
+        self._log_fps = log_fps
+        self.reset()
+
+    # --- state --------------------------------------------------------------------------------
+
+    @property
+    def scenario_phases(self) -> Any:
+        """The scenario's [phases] timings (glovesim.sim.scenario.PhaseSection)."""
+        assert self.scenario is not None
+        return self.scenario.phases
+
+    @property
+    def time_s(self) -> float:
+        """The time of the coming tick, s since the episode began (settle included)."""
+        # As ticks x substeps x dt, in that order: phase boundaries are compared with it.
+        return self.ticks * self.substeps * self.dt
+
+    @property
+    def phase(self) -> str:
+        """The phase of the last tick (the first phase before any)."""
+        return self.phases[self._phase_index].name
+
+    @property
+    def done(self) -> bool:
+        """The episode is over: it failed, or ran all its phases."""
+        return bool(self.failure) or (
+            self.total_ticks is not None and self.ticks >= self.total_ticks
+        )
+
+    def phase_start(self, name: str) -> float:
+        """When the phase `name` begins, s since the episode began."""
+        return self._starts[name]
+
+    @property
+    def phase_times(self) -> dict[str, float]:
+        return dict(self._starts)
+
+    def phase_at(self, t: float) -> str:
+        """The phase a tick at time t belongs to."""
+        return self.phases[self._phase_index_at(t, 0)].name
+
+    def _phase_index_at(self, t: float, index: int) -> int:
+        while index + 1 < len(self.phases) and t >= self._starts[self.phases[index + 1].name] - (
+            _PHASE_EPS
+        ):
+            index += 1
+        return index
+
+    def reset(self, wrist_offset_m: Sequence[float] | None = None) -> None:
+        """Back to the start: the hand in the glove's first posture (so the fingers do not swing
+        in from flat) at the approach pose, moved by `wrist_offset_m` (world axes, m) where
+        given; with a [hand].approach the wrist starts that far short of it. The engine draws
+        nothing at random: randomness lives in the setup (the source's seed) and the caller."""
+        model, data = self.model, self.data
+        mujoco.mj_resetData(model, data)
+        first = dict(zip(JOINT_NAMES, self.targets[0], strict=True))
+        hand_qpos(model, data.qpos, first)
+        self.actuators.apply_vector(data, self.targets[0])
+        if wrist_offset_m is not None:
+            offset = np.asarray(wrist_offset_m, dtype=float)
+            data.mocap_pos[self.mocap] += offset
+            data.qpos[self.hand_root_qpos : self.hand_root_qpos + 3] += offset
+        mujoco.mj_forward(model, data)
+        # mocap_start: the approach pose, where the lift begins.
+        self.mocap_start = data.mocap_pos[self.mocap].copy()
+        if self.reaching:
+            data.mocap_pos[self.mocap] = self.mocap_start - self.approach
+            data.qpos[self.hand_root_qpos : self.hand_root_qpos + 3] -= self.approach
+            mujoco.mj_forward(model, data)
+        self.command = np.array(self.targets[0], dtype=float)
+        self.frame_index = 0
+        self.ticks = 0
+        self.steps = 0
+        self.failure = ""
+        self.released = False
+        self.metrics = Metrics()
+        self._phase_index = 0
+        self._warnings_before = data.warning.number.copy()
+        self._warnings_total = int(self._warnings_before.sum())
+        self._log: dict[str, list[Any]] = {
+            k: [] for k in ("time", "qpos", "ref", "mocap_pos", "mocap_quat", "phase")
+        }
+        self._logging = self._log_fps is not None and self._log_fps > 0
+        self._log_every = (
+            max(1, round(1.0 / (self._log_fps * self.substeps * self.dt))) if self._logging else 0
+        )
+        self._wall_start = time.perf_counter()
+        enter = self.phases[0].enter
+        if enter is not None:
+            enter(self)
+        if self.object >= 0:
+            initial = self._deepest()
+            if initial > INITIAL_OVERLAP_M:
+                self.failure = (
+                    f"the open hand overlaps the object by {initial * 1000:.1f} mm at the "
+                    "approach pose ([hand].offset)"
+                )
+
+    # --- commands -----------------------------------------------------------------------------
+
+    def _coming_phase(self) -> Phase:
+        return self.phases[self._phase_index_at(self.time_s, self._phase_index)]
+
+    def scripted_targets(self) -> np.ndarray:
+        """The joint targets (degrees) the phase's script gives the coming tick: the glove frame
+        due plus its share of the squeeze; the held command in a live phase."""
+        phase = self._coming_phase()
+        t = self.time_s
+        if phase.frame is None:
+            return self.command.copy()
+        base = self.targets[phase.frame(self, t)]
+        if phase.squeeze is None:
+            return base.copy()
+        return base + phase.squeeze(self, t) * self.squeeze
+
+    def squeeze_offsets(self) -> np.ndarray:
+        """The scenario's squeeze (degrees per joint) the coming tick's script adds, for a
+        caller that replaces the glove but keeps the squeeze (glovesim.envs.policies)."""
+        phase = self._coming_phase()
+        if phase.squeeze is None:
+            return np.zeros(len(JOINT_NAMES))
+        return phase.squeeze(self, self.time_s) * self.squeeze
+
+    def set_command(self, targets_deg: np.ndarray) -> bool:
+        """Write joint targets (degrees, JOINT_NAMES order) to the actuators now, between ticks
+        (live teleoperation: a frame reaches data.ctrl as soon as it arrives). A non-finite
+        target is refused (False), the actuators keep the last command."""
+        targets = np.asarray(targets_deg, dtype=float)
+        if targets.shape != (len(JOINT_NAMES),):
+            raise ValueError(f"targets must have shape ({len(JOINT_NAMES)},), got {targets.shape}")
+        if not np.all(np.isfinite(targets)):
+            return False
+        self.command = targets.copy()
+        self.actuators.apply_vector(self.data, targets)
+        return True
+
+    def release_support(self) -> None:
+        """Switch off a held object's weld (once)."""
+        if not self.released:
+            self.released = True
+            if self.hold_eq >= 0:
+                self.data.eq_active[self.hold_eq] = 0
+
+    # --- the tick -----------------------------------------------------------------------------
+
+    def tick(self, targets_deg: np.ndarray | None = None) -> bool:
+        """Advance one control tick. targets_deg: the 20 joint targets (degrees, JOINT_NAMES
+        order) for this tick, clipped to the actuators' ranges; None: the phase's script.
+        Returns False once the episode is over (done), True while it goes on."""
+        if self.done:
+            return False
+        model, data = self.model, self.data
+        t = self.time_s
+        index = self._phase_index_at(t, self._phase_index)
+        while self._phase_index < index:
+            self._phase_index += 1
+            enter = self.phases[self._phase_index].enter
+            if enter is not None:
+                enter(self)
+        phase = self.phases[index]
+        if phase.frame is not None:
+            self.frame_index = phase.frame(self, t)
+        if targets_deg is None:
+            command = self.scripted_targets()
+        else:
+            command = np.asarray(targets_deg, dtype=float)
+            if command.shape != (len(JOINT_NAMES),):
+                raise ValueError(
+                    f"targets must have shape ({len(JOINT_NAMES)},), got {command.shape}"
+                )
+        if not np.all(np.isfinite(command)):
+            self.failure = f"non-finite joint target at t={t:.3f} s"
+            return False
+        self.command = command
+        self.actuators.apply_vector(data, command)
+        if phase.drive is not None:
+            phase.drive(self, t)
+        if self._logging and self.ticks % self._log_every == 0:
+            self._log_state(t, phase.name)
+
+        mujoco.mj_step(model, data, nstep=self.substeps)
+
+        if data.warning.number.sum() > self._warnings_total:
+            names = _warning_names(data, self._warnings_before)
+            self.failure = f"unstable at t={t:.2f} s: MuJoCo warning {names}"
+            return False
+        if not np.all(np.isfinite(data.qpos)):
+            self.failure = f"NaN in the state at t={t:.2f} s"
+            return False
+        self.ticks += 1
+        self.steps += self.substeps
+        self._measure()
+        return not self.done
+
+    def run_to_end(self, *, setup_s: float = 0.0) -> RunResult:
+        """Tick the phases' own script to the end; the result (see `result`)."""
+        while self.tick():
+            pass
+        return self.result(setup_s=setup_s)
+
+    def _measure(self) -> None:
+        """The metrics kept while the episode runs (after every tick)."""
+        metrics = self.metrics
+        metrics.max_penetration_m = max(metrics.max_penetration_m, self._deepest())
+
+    def _log_state(self, t: float, phase: str) -> None:
+        log, data = self._log, self.data
+        log["time"].append(t)
+        log["qpos"].append(data.qpos.copy())
+        log["mocap_pos"].append(data.mocap_pos.copy())
+        log["mocap_quat"].append(data.mocap_quat.copy())
+        log["phase"].append(phase)
+        if self._reference_rad is not None:
+            row = data.qpos.copy()
+            row[self.joint_qpos] = self._reference_rad[self.frame_index]
+            log["ref"].append(row)
+
+    def stop_logging(self) -> None:
+        """Keep the log so far but add nothing more (a bounded recording)."""
+        self._logging = False
+
+    # --- measurements ---------------------------------------------------------------------------
+
+    def _pair_mask(self) -> np.ndarray:
+        ncon = self.data.ncon
+        geoms = self.data.contact.geom[:ncon]
+        hand, obj = self.hand_geom, self.object_geom
+        return (hand[geoms[:, 0]] & obj[geoms[:, 1]]) | (hand[geoms[:, 1]] & obj[geoms[:, 0]])
+
+    def _deepest(self) -> float:
+        """Deepest hand-object penetration now (m, >= 0)."""
+        if not self.data.ncon:
+            return 0.0
+        pair = self._pair_mask()
+        if not pair.any():
+            return 0.0
+        return max(0.0, -float(self.data.contact.dist[: self.data.ncon][pair].min()))
+
+    def contacts(self) -> int:
+        """How many contacts join the hand and the object now."""
+        if not self.data.ncon:
+            return 0
+        return int(self._pair_mask().sum())
+
+    def object_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's centre in the world, and in the palm's frame."""
+        data = self.data
+        pos = data.xpos[self.object].copy()
+        palm = data.xmat[self.hand_root].reshape(3, 3)
+        rel = palm.T @ (pos - data.xpos[self.hand_root])
+        return pos, rel
+
+    def lift_m(self) -> float:
+        """How far the object rose since the lift began (NaN before)."""
+        start = self.metrics.lift_start_pos
+        if start is None:
+            return math.nan
+        return float(self.data.xpos[self.object][2] - start[2])
+
+    def slip_mm(self) -> float:
+        """How far the object moved in the palm's frame since the lift began (NaN before)."""
+        start = self.metrics.lift_start_rel
+        if start is None:
+            return math.nan
+        return float(np.linalg.norm(self.object_state()[1] - start) * 1000.0)
+
+    @property
+    def max_penetration_mm(self) -> float:
+        return self.metrics.max_penetration_m * 1000.0
+
+    # --- the outcome ----------------------------------------------------------------------------
+
+    def log(self) -> RunLog | None:
+        """The states logged so far (None when nothing was)."""
+        log = self._log
+        if not log["qpos"]:
+            return None
+        return RunLog(
+            fps=1.0 / (self._log_every * self.substeps * self.dt) if self._log_every else 0.0,
+            time=np.asarray(log["time"]),
+            qpos=np.asarray(log["qpos"]),
+            mocap_pos=np.asarray(log["mocap_pos"]),
+            mocap_quat=np.asarray(log["mocap_quat"]),
+            reference_qpos=np.asarray(log["ref"]) if log["ref"] else None,
+            phase=list(log["phase"]),
+        )
+
+    def outcome(self) -> tuple[str, float, float]:
+        """(reason, lift_m, slip_mm) now: the failure, or the judged criteria ("" = success)."""
+        if self.failure:
+            return self.failure, math.nan, math.nan
+        if self.metrics.lift_start_pos is None:
+            return "the run ended before the lift", math.nan, math.nan
+        lift, slip = self.lift_m(), self.slip_mm()
+        assert self.scenario is not None
+        reason = judge(
+            self.scenario.success,
+            contacts=self.contacts(),
+            lift_m=lift,
+            slip_mm=slip,
+            max_penetration_mm=self.max_penetration_mm,
+        )
+        return reason, lift, slip
+
+    def result(self, *, setup_s: float = 0.0) -> RunResult:
+        """The episode's RunResult (judged now: call it when done). setup_s: the time spent
+        preparing the setup, counted into wall_time_s."""
+        reason, lift, slip = self.outcome()
+        scenario = self.scenario
+        frames = self.setup.frames
+        loop_s = time.perf_counter() - self._wall_start
+        return RunResult(
+            scenario="live" if scenario is None else scenario.name,
+            path=None if scenario is None or scenario.path is None else str(scenario.path),
+            grasp="" if scenario is None else scenario.grasp,
+            source=frames.label,
+            method=self.setup.method,
+            success=not reason,
+            reason=reason or "ok",
+            lift_m=lift,
+            slip_mm=slip,
+            max_penetration_mm=self.max_penetration_mm,
+            contacts=self.contacts(),
+            sim_time_s=self.steps * self.dt,
+            wall_time_s=setup_s + loop_s,
+            steps=self.ticks * self.substeps,
+            setup_s=setup_s,
+            timestep_s=self.dt,
+            phase_times=self.phase_times,
+            log=self.log(),
+            model=self.model,
+        )

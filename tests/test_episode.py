@@ -1,0 +1,214 @@
+"""The episode engine: it reproduces the pinned reference outcomes of every shipped scenario,
+its phase machine runs the phases in order and is extended by data, and a bad target or an
+unstable model ends an episode as a failure."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from glovesim.cli import main
+from glovesim.joints import JOINT_NAMES
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.episode import (
+    LIVE_PHASE,
+    PHASES,
+    Episode,
+    Phase,
+    grasp_phases,
+    judge,
+    live_phases,
+)
+from glovesim.sim.runner import prepare_live, prepare_scenario, run_scenario
+from glovesim.sim.scenario import SuccessSection, load_scenario
+
+# `glovesim run` of every shipped scenario before the engine existed (the runner's own phase
+# loop, MuJoCo 4.0.1, this repository's physics): success, lift_m, slip_mm,
+# max_penetration_mm, contacts at the end, physics steps. The engine must give the same.
+PINNED: dict[str, tuple[bool, float, float, float, int, int]] = {
+    "extension.toml": (True, 0.09963074939808825, 1.9316950741026337, 1.5083802612001571, 4, 1152),
+    "lateral.toml": (True, 0.09973592346057902, 0.4662844764102219, 0.8342838461250831, 6, 1146),
+    "power.toml": (True, 0.095818489836756, 1.6091668273738486, 0.9481081980651489, 8, 1158),
+    "precision.toml": (True, 0.10022438171063275, 0.8918972853870778, 0.7346215675081121, 2, 1154),
+    "tripod.toml": (True, 0.09992579153283787, 0.7574252169866328, 0.5516166438488228, 4, 1114),
+    "paper/extension.toml": (
+        False, -0.021260423874979062, 125.50216065089562, 0.0939125145607081, 0, 1152,
+    ),
+    "paper/lateral.toml": (
+        False, 0.004724449227830663, 95.27664720018905, 0.50473670015261, 0, 1146,
+    ),
+    "paper/power.toml": (
+        True, 0.08395162613809748, 7.3764934907892314, 1.4820196347555175, 6, 1158,
+    ),
+    "paper/precision.toml": (
+        False, 0.0014918523678745244, 181.86997596335607, 0.5677464478089506, 0, 1154,
+    ),
+    "paper/tripod.toml": (
+        True, 0.10081956622805299, 2.477709274627588, 0.7957313289646255, 3, 1114,
+    ),
+}  # fmt: skip
+TIGHT = {"rel": 1e-9, "abs": 1e-12}
+
+
+@pytest.fixture(scope="module")
+def power_setup():
+    return prepare_scenario(load_scenario(SCENARIOS_DIR / "power.toml"))
+
+
+@pytest.mark.parametrize("name", sorted(PINNED))
+def test_the_engine_gives_the_pinned_outcomes(name: str) -> None:
+    result = run_scenario(SCENARIOS_DIR / name, log_fps=None)
+    success, lift, slip, penetration, contacts, steps = PINNED[name]
+    assert result.success is success, result.reason
+    assert result.lift_m == pytest.approx(lift, **TIGHT)
+    assert result.slip_mm == pytest.approx(slip, **TIGHT)
+    assert result.max_penetration_mm == pytest.approx(penetration, **TIGHT)
+    assert (result.contacts, result.steps) == (contacts, steps)
+
+
+def test_cli_json_keeps_the_pinned_numbers(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(SCENARIOS_DIR), "--json"]) == 0
+    for row in json.loads(capsys.readouterr().out):
+        _, lift, slip, penetration, contacts, steps = PINNED[f"{row['scenario']}.toml"]
+        assert row["lift_m"] == round(lift, 4) and row["slip_mm"] == round(slip, 2)
+        assert row["max_penetration_mm"] == round(penetration, 3)
+        assert (row["contacts"], row["steps"]) == (contacts, steps)
+
+
+def test_phases_run_in_order_and_enter_once(power_setup) -> None:
+    entered: list[str] = []
+
+    def noting(phase: Phase) -> Phase:
+        def enter(episode: Episode) -> None:
+            entered.append(phase.name)
+            if phase.enter is not None:
+                phase.enter(episode)
+
+        return dataclasses.replace(phase, enter=enter)
+
+    close_s = Episode(power_setup, log_fps=None).close_s
+    phases = [noting(phase) for phase in grasp_phases(power_setup.scenario, close_s)]
+    episode = Episode(power_setup, log_fps=None, phases=phases)
+    seen = []
+    while episode.tick():
+        if not seen or seen[-1] != episode.phase:
+            seen.append(episode.phase)
+    assert tuple(seen) == PHASES and tuple(entered) == PHASES
+    # The same schedule and script as the default: the same outcome.
+    default = Episode(power_setup, log_fps=None).run_to_end()
+    assert episode.result().lift_m == default.lift_m
+    assert episode.phase_start("lift") == pytest.approx(sum(p.duration_s for p in phases[:4]))
+    assert episode.done and not episode.tick()
+
+
+def test_a_new_phase_is_data(power_setup) -> None:
+    """A disturbance after the hold: one more Phase in the schedule, its own drive."""
+    pushed = []
+
+    def shake(episode: Episode, t: float) -> None:
+        episode.data.xfrc_applied[episode.object, 2] = -0.5  # half a newton down
+        pushed.append(t)
+
+    base = Episode(power_setup, log_fps=None)
+    schedule = (
+        *base.phases,
+        Phase("shake", 0.2, base.phases[-1].frame, base.phases[-1].squeeze, shake),
+    )
+    episode = Episode(power_setup, log_fps=None, phases=schedule)
+    result = episode.run_to_end()
+    assert pushed and min(pushed) >= episode.phase_start("shake") - 1e-9
+    assert result.phase_times["shake"] == pytest.approx(base.duration_s)
+    assert result.steps == math.ceil((base.duration_s + 0.2) / episode.tick_s) * episode.substeps
+    assert result.success, result.reason
+
+
+def test_external_targets_equal_to_the_script_change_nothing(power_setup) -> None:
+    scripted = Episode(power_setup, log_fps=None).run_to_end()
+    episode = Episode(power_setup, log_fps=None)
+    while not episode.done:
+        episode.tick(episode.scripted_targets())
+    result = episode.result()
+    assert (result.lift_m, result.slip_mm, result.max_penetration_mm) == (
+        scripted.lift_m,
+        scripted.slip_mm,
+        scripted.max_penetration_mm,
+    )
+    # The script is the glove frame plus the squeeze offsets the engine reports.
+    episode.reset()
+    while episode.phase_at(episode.time_s) != "lift":
+        episode.tick()
+    expected = power_setup.targets[-1] + episode.squeeze_offsets()
+    np.testing.assert_array_equal(episode.scripted_targets(), expected)
+    assert episode.squeeze_offsets().max() > 0
+
+
+def test_a_non_finite_target_never_reaches_the_actuators(power_setup) -> None:
+    episode = Episode(power_setup, log_fps=None)
+    episode.tick()
+    before = episode.data.ctrl.copy()
+    bad = np.zeros(len(JOINT_NAMES))
+    bad[3] = math.nan
+    assert episode.tick(bad) is False
+    assert "non-finite joint target" in episode.failure and episode.done
+    np.testing.assert_array_equal(episode.data.ctrl, before)
+    result = episode.result()
+    assert not result.success and "non-finite" in result.reason
+    with pytest.raises(ValueError, match="shape"):
+        Episode(power_setup, log_fps=None).tick(np.zeros(3))
+    assert episode.set_command(np.full(len(JOINT_NAMES), math.inf)) is False
+
+
+def test_a_wrist_offset_moves_the_start(power_setup) -> None:
+    episode = Episode(power_setup, log_fps=None)
+    start = episode.mocap_start.copy()
+    episode.reset(wrist_offset_m=(0.002, -0.001, 0.0))
+    np.testing.assert_allclose(episode.mocap_start - start, (0.002, -0.001, 0.0), atol=1e-12)
+    episode.reset()
+    np.testing.assert_array_equal(episode.mocap_start, start)
+
+
+def test_live_episode_holds_the_command_and_never_ends() -> None:
+    setup = prepare_live(SCENARIOS_DIR / "precision.toml")
+    episode = Episode(setup, live=True, log_fps=30.0)
+    assert episode.phases == live_phases() and episode.total_ticks is None
+    targets = np.zeros(len(JOINT_NAMES))
+    targets[JOINT_NAMES.index("index_pip")] = 40.0
+    assert episode.set_command(targets)
+    for _ in range(300):  # 3 s
+        assert episode.tick()
+    assert episode.phase == LIVE_PHASE and not episode.done
+    pip = episode.model.joint("index_pip").id
+    assert math.degrees(episode.data.qpos[episode.model.jnt_qposadr[pip]]) == pytest.approx(
+        40.0, abs=3.0
+    )
+    # The held object stays where the scenario puts it: no release without a release phase.
+    assert not episode.released
+    log = episode.log()
+    assert log is not None and len(log.qpos) == 3.0 * log.fps
+    hand_alone = Episode(prepare_live(None), live=True, log_fps=None)
+    assert hand_alone.object < 0 and hand_alone.tick() and hand_alone.contacts() == 0
+    with pytest.raises(ValueError, match="live"):
+        Episode(prepare_live(None))
+
+
+def test_an_unstable_model_is_a_failure(power_setup) -> None:
+    def destabilise(model) -> None:
+        model.dof_damping[6:] = -50.0
+        model.dof_armature[6:] = 1e-7
+
+    setup = prepare_scenario(load_scenario(SCENARIOS_DIR / "precision.toml"))
+    result = Episode(setup, configure=destabilise, log_fps=None).run_to_end()
+    assert not result.success
+    assert "unstable" in result.reason or "NaN" in result.reason
+    assert result.steps < 1000
+
+
+def test_judge_names_every_failed_criterion() -> None:
+    criteria = SuccessSection()
+    assert judge(criteria, contacts=3, lift_m=0.1, slip_mm=1.0, max_penetration_mm=0.5) == ""
+    reason = judge(criteria, contacts=0, lift_m=0.01, slip_mm=20.0, max_penetration_mm=3.0)
+    assert reason.count(";") == 3 and "not touching" in reason and "penetration" in reason
