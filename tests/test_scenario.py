@@ -231,6 +231,23 @@ def test_packaged_scenarios_load_by_name_and_a_local_file_wins(tmp_path: Path, m
         scenario_files("powr")
     with pytest.raises(ScenarioError, match="nor a packaged scenario"):
         load_scenario("../scenarios/power")
+    with pytest.raises(ScenarioError, match=r"scenarios/power\.toml: no such .*glovesim scenarios"):
+        scenario_files("scenarios/power.toml")
     (tmp_path / "paper").mkdir()
     (tmp_path / "paper" / "mine.toml").write_text(POWER.read_text(encoding="utf-8"))
     assert scenario_files("paper") == [Path("paper") / "mine.toml"]
+
+
+def test_without_a_file_paths_are_confined_to_the_working_directory(
+    tmp_path: Path, monkeypatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    payload = _payload()
+    payload["source"] = {"kind": "recording", "file": "session.csv"}
+    payload["estimator"] = {"calibration": "calib.json"}
+    scenario = parse_scenario(payload, "<dict>")
+    assert scenario.source.file == Path("session.csv")
+    payload["source"]["file"] = "../session.csv"
+    with pytest.raises(ScenarioError, match=r"^<dict>: \[source\]\.file: '\.\./session\.csv'"):
+        parse_scenario(payload, "<dict>")
+    assert parse_scenario(payload, "<dict>", allow_outside=True).source.file

@@ -511,7 +511,10 @@ def scenario_files(path: str | Path) -> list[Path]:
             raise ScenarioError(f"{path}: no *.toml scenario files in this folder")
         return files
     if not path.exists():
-        raise ScenarioError(f"{path}: no such scenario file or folder")
+        raise ScenarioError(
+            f"{path}: no such scenario file or folder (`glovesim scenarios` lists the packaged "
+            "ones, which run by name)"
+        )
     return [path]
 
 
