@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import JOINT_NAMES
+from glovesim.sim.episode import minimum_jerk
 from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 
 __all__ = [
@@ -284,8 +285,6 @@ def approach_distance(
     ends in the final grasp plus `tolerance_m` (a thumb whose path crosses the ball before it
     comes to rest beside it would shove the ball away), and the open hand starts clear of it.
     The smallest such distance from `at_least_m` in steps of `step_m`, at most `limit_m`."""
-    from glovesim.sim.runner import minimum_jerk
-
     times = np.asarray(times, dtype=float)
     postures = np.asarray(postures_deg, dtype=float)
     direction = np.asarray(direction, dtype=float)
