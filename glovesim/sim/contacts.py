@@ -100,6 +100,9 @@ class ContactSnapshot:
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     count: int = 0
     deepest: float = 0.0
+    # Normal force of the contacts between a digit and another part of the hand, N (a thumb
+    # closed onto the index).
+    self_force: dict[str, float] = field(default_factory=dict)
 
     @property
     def total_force(self) -> float:
@@ -140,6 +143,15 @@ class ContactReader:
         if not ncon:
             return snapshot
         geoms = data.contact.geom[:ncon]
+        digit_pairs = self.digit_of[geoms]
+        inside = (digit_pairs[:, 0] >= 0) & (digit_pairs[:, 1] >= 0)
+        for i in np.flatnonzero(inside & (digit_pairs[:, 0] != digit_pairs[:, 1])):
+            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
+            for d in digit_pairs[i]:
+                name = DIGITS[d]
+                snapshot.self_force[name] = snapshot.self_force.get(name, 0.0) + max(
+                    0.0, float(self._wrench[0])
+                )
         first_hand = self.hand_geom[geoms[:, 0]] & self.object_geom[geoms[:, 1]]
         second_hand = self.hand_geom[geoms[:, 1]] & self.object_geom[geoms[:, 0]]
         rows = np.flatnonzero(first_hand | second_hand)

@@ -309,14 +309,30 @@ def _at_approach_pose(episode: Episode, t: float) -> None:
         episode.data.mocap_pos[episode.mocap] = episode.mocap_start
 
 
-def _release_support(episode: Episode) -> None:
-    episode.release_support()
-    # Slip and rotation count from the moment the support goes.
+def _start_release(episode: Episode) -> None:
+    # Slip and rotation count from the moment the support begins to go.
     episode.metrics.release_rel = episode.object_state()[1]
     episode.metrics.release_quat = episode.object_quat()
+    if episode.hold_eq < 0:
+        episode.release_support()
+
+
+def _hand_over(episode: Episode, t: float) -> None:
+    """A giver lets go gradually (Mason and MacKenzie, "Grip forces when passing an object to a
+    partner", Exp. Brain Res. 163, 2005: the giver's grip decays over a few hundred ms while
+    the receiver's rises): the held object's weld softens from its time constant to 100 times
+    it over the release phase, so the object settles into the fingers' own balance (which the
+    grip loop keeps) instead of being dropped into it; the lift switches it off."""
+    if episode.hold_eq < 0 or episode.released:
+        return
+    release_s = episode.scenario_phases.release_s
+    tau = (t - episode.phase_start("release")) / release_s if release_s > 0 else 1.0
+    base = episode.hold_solref[0]
+    episode.model.eq_solref[episode.hold_eq, 0] = base * 100.0 ** min(max(tau, 0.0), 1.0)
 
 
 def _start_lift(episode: Episode) -> None:
+    episode.release_support()
     episode.metrics.mark_lift_start(episode.object_state())
 
 
@@ -349,7 +365,7 @@ def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
         Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
         Phase("close", close_s, frame=_glove_frame, drive=_reach),
         Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, _at_approach_pose),
-        Phase("release", timing.release_s, _last_frame, _squeezed, enter=_release_support),
+        Phase("release", timing.release_s, _last_frame, _squeezed, _hand_over, _start_release),
         Phase("lift", timing.lift_s, _last_frame, _squeezed, _lift, _start_lift),
         Phase("hold", timing.hold_s, _last_frame, _squeezed, _lift),
         Phase(
@@ -560,6 +576,8 @@ class Episode:
         )
         self.mocap = int(model.body_mocapid[model.body(MOCAP_BODY).id])
         self.hold_eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, OBJECT_HOLD)
+        # The hand-over softens the held object's weld: every episode starts from the model's.
+        self.hold_solref = model.eq_solref[self.hold_eq].copy() if self.hold_eq >= 0 else None
         hand_scale = setup.hand_length_m / NOMINAL_HAND_LENGTH_M
         if scenario is None or live:
             self.approach = np.zeros(3)
@@ -667,6 +685,8 @@ class Episode:
         model, data = self.model, self.data
         # The disturbance test turns gravity: every episode starts with the model's own.
         model.opt.gravity[:] = self.gravity
+        if self.hold_solref is not None:
+            model.eq_solref[self.hold_eq] = self.hold_solref
         mujoco.mj_resetData(model, data)
         first = dict(zip(JOINT_NAMES, self.targets[0], strict=True))
         hand_qpos(model, data.qpos, first)
@@ -755,7 +775,11 @@ class Episode:
                 self.model, self.data, self.grip.fingers, self._object_geom_ids, self._joint_dofs
             )
         self.grip.update(
-            self._snapshot.force, self._press, self.tick_s, squeezing=phase.squeeze is not None
+            self._snapshot.force,
+            self._press,
+            self.tick_s,
+            squeezing=phase.squeeze is not None,
+            self_force=self._snapshot.self_force,
         )
 
     def set_command(self, targets_deg: np.ndarray) -> bool:
@@ -1007,8 +1031,11 @@ class Episode:
         preparing the setup, counted into wall_time_s."""
         reason, lift, slip = self.outcome()
         rotation = self.grasp_motion()[2] if not self.failure else math.nan
-        # The disturbance turned gravity; the model may be shared with another run.
+        # The disturbance turned gravity, the hand-over softened the weld; the model may be
+        # shared with another run.
         self.model.opt.gravity[:] = self.gravity
+        if self.hold_solref is not None:
+            self.model.eq_solref[self.hold_eq] = self.hold_solref
         metrics = self.metrics
         forces = (
             np.median(np.asarray(metrics.hold_forces), axis=0)

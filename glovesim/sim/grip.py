@@ -68,11 +68,8 @@ GRIP_MODES: tuple[str, ...] = ("force", "squeeze")
 GRIP_FINGERS: dict[str, tuple[str, ...]] = {
     "power": FINGERS,
     "precision": ("thumb", "index"),
-    # The thumb pad presses the key onto the side of the index, which holds its posture.
-    "lateral": ("thumb",),
-    # The thumb holds its posture: in this hand its flexion joints turn the pad across the
-    # cover rather than onto it (docs/hand-model.md); the fingers press the book onto it.
-    "extension": ("index", "middle", "ring", "little"),
+    "lateral": ("thumb", "index"),
+    "extension": FINGERS,
     "tripod": ("thumb", "index", "middle"),
 }
 
@@ -90,7 +87,7 @@ class GripSettings:
     safety_margin: float = 2.0
     min_finger_n: float = 0.5
     max_offset_deg: float = 20.0
-    gain: float = 3.0
+    gain: float = 10.0
     close_rate_deg_s: float = 40.0
 
 
@@ -142,6 +139,7 @@ class GripController:
         dt: float,
         *,
         squeezing: bool,
+        self_force: Mapping[str, float] | None = None,
     ) -> np.ndarray:
         """Advance the loop by `dt`; returns the joint-target offsets (degrees, JOINT_NAMES
         order) to add to the glove's targets.
@@ -149,10 +147,17 @@ class GripController:
         force: the measured normal force per finger, N. directions: per finger, the joint
         motion (20 entries, degrees per degree, largest 1) that moves its pad into the object
         (`press_directions`). squeezing: the glove has closed the hand and the fingers may
-        press past its posture; before, only backing off acts (a force limit)."""
+        press past its posture; before, only backing off acts (a force limit). self_force: per
+        finger, the force it presses on another part of the hand with; a finger pressing its
+        own hand counts that force as its own pressing."""
         s = self.settings
         for finger in self.fingers:
+            # Pressing on another part of the hand counts as pressing: a thumb closed onto the
+            # index (a posture that leaves no room for the key) opens until it presses with
+            # no more than its target, instead of crushing its own finger.
             measured = float(force.get(finger, 0.0))
+            if self_force is not None:
+                measured += float(self_force.get(finger, 0.0))
             if measured <= 0.0:
                 rate = s.close_rate_deg_s if squeezing else 0.0
             else:

@@ -41,6 +41,7 @@ from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 
 __all__ = [
     "GRASP_PADS",
+    "GRASP_PAD_WEIGHTS",
     "Placement",
     "approach_directions",
     "approach_distance",
@@ -61,7 +62,7 @@ def _phalanges(finger: str) -> tuple[str, ...]:
 # says which of them success requires).
 GRASP_PADS: dict[str, tuple[tuple[str, ...], ...]] = {
     "power": (
-        _PALM,
+        ("palm",),
         ("thumb_distal", "thumb_proximal"),
         *(_phalanges(f) for f in ("index", "middle", "ring", "little")),
     ),
@@ -73,6 +74,31 @@ GRASP_PADS: dict[str, tuple[tuple[str, ...], ...]] = {
     ),
     "tripod": (("thumb_distal",), ("index_distal",), ("middle_distal",)),
 }
+
+
+# The share of the grip each contact group presses with, for the grasps held between opposed
+# digits (glovesim.sim.grip: the thumb half, opposite the fingers). The power grasp is held
+# against the palm, which takes whatever the fingers press with.
+GRASP_BALANCE: dict[str, tuple[float, ...]] = {
+    "precision": (0.5, 0.5),
+    "lateral": (0.5, 0.5),
+    "tripod": (0.5, 0.25, 0.25),
+    "extension": (0.5, 0.125, 0.125, 0.125, 0.125),
+}
+
+# The pull toward the nominal pose, per mm of wrist shift (default 0.05: 10 mm away costs as
+# much as 0.5 mm of gap at one pad). The can is free along its axis for the solver: the
+# curled power posture would hug its rim, fingertips on the lid; a stiff pull keeps the hand
+# at the height the scenario chose (around the can's middle).
+GRASP_PRIOR_PER_MM: dict[str, float] = {"power": 0.3}
+# The largest turn of the hand about the object's centre, per grasp (default max_rotation_deg):
+# tilting the power hand about the can's centre lifts the wrist to the rim the same way.
+GRASP_MAX_ROTATION_DEG: dict[str, float] = {"power": 5.0}
+
+# How much each group's gap counts (default 1): a power grasp holds the can against the palm,
+# so the palm must be on it; a wrap posture that does not fit the can exactly then puts its
+# fingertips a little inside it, where the grip loop backs them off to their target force.
+GRASP_PAD_WEIGHTS: dict[str, tuple[float, ...]] = {"power": (4.0, 1.0, 1.0, 1.0, 1.0, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -148,6 +174,25 @@ class _Scene:
             for o in self.object
         )
 
+    def outward_normal(self, geom: int) -> np.ndarray:
+        """The direction from the object's nearest point to the geom (a capsule pad's axis):
+        the normal of their contact, pointing out of the object."""
+        best, point = np.inf, None
+        fromto = np.zeros(6)
+        for o in self.object:
+            distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), 0.1, fromto)
+            if distance < best:
+                best, point = distance, fromto[3:].copy()
+        centre = self.data.geom_xpos[geom]
+        if self.model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            axis = self.data.geom_xmat[geom].reshape(3, 3)[:, 2]
+            half = float(self.model.geom_size[geom][1])
+            along = float(np.clip(axis @ (point - centre), -half, half))
+            centre = centre + along * axis
+        direction = centre - point
+        length = float(np.linalg.norm(direction))
+        return direction / length if length > 1e-9 else np.zeros(3)
+
     def table_distance(self, geom: int, distmax: float = 0.1) -> float:
         if self.table is None:
             return np.inf
@@ -186,28 +231,37 @@ def solve_placement(
     clearance_m: float = 0.0005,
     table_clearance_m: float = 0.005,
     max_shift_m: float = 0.05,
+    max_vertical_shift_m: float | None = None,
     max_rotation_deg: float = 15.0,
 ) -> Placement:
     """The wrist pose that puts `grasp`'s contact parts (GRASP_PADS) of the hand in posture
     `posture_deg` (degrees, JOINT_NAMES order) on the object, without penetration and clear of
-    the table, starting from the nominal pose (pos0, quat0)."""
+    the table, starting from the nominal pose (pos0, quat0). max_vertical_shift_m bounds the
+    wrist's world-z shift on its own (an object standing on the table is taken at the height
+    the scenario chose, around its middle, not wherever a curled posture fits its rim)."""
     from scipy.optimize import least_squares
 
     scene = _Scene(model, np.asarray(posture_deg, dtype=float))
     names = {model.geom(int(g)).name: int(g) for g in scene.hand}
     groups = [tuple(names[n] for n in group if n in names) for group in GRASP_PADS[grasp]]
+    weights = GRASP_PAD_WEIGHTS.get(grasp, (1.0,) * len(groups))
+    prior_mm = GRASP_PRIOR_PER_MM.get(grasp, 0.05)
+    shares = GRASP_BALANCE.get(grasp)
     pad_geoms = {g for group in groups for g in group}
     others = [int(g) for g in scene.hand if int(g) not in pad_geoms]
     centre = np.asarray(model.body(OBJECT_BODY).pos, dtype=float).copy()
     pos0 = np.asarray(pos0, dtype=float)
     quat0 = np.asarray(quat0, dtype=float)
-    rotation_bound = np.radians(max_rotation_deg)
+    rotation_bound = np.radians(min(max_rotation_deg, GRASP_MAX_ROTATION_DEG.get(grasp, 90.0)))
 
     def residuals(x: np.ndarray) -> np.ndarray:
         pos, quat = _compose(x, pos0, quat0, centre)
         scene.pose(pos, quat)
         # Contact groups: 1 mm of gap or depth costs 1.
-        gaps = [min(scene.object_distance(g) for g in group) * 1000.0 for group in groups]
+        gaps = [
+            weight * min(scene.object_distance(g) for g in group) * 1000.0
+            for weight, group in zip(weights, groups, strict=True)
+        ]
         # Anything else inside the object (or closer than the clearance) costs three times as
         # much; so does the hand closer to the table than its clearance.
         # (Distances beyond 2 cm only matter as "far enough": MuJoCo stops looking there.)
@@ -218,14 +272,23 @@ def solve_placement(
             3.0 * max(0.0, table_clearance_m - scene.table_distance(g, 0.02)) * 1000.0
             for g in scene.hand
         ]
+        # Opposition: the pads' contact normals, weighted by the share of the grip each
+        # presses with, cancel (the object is in balance between them, not squeezed out); a
+        # unit imbalance costs as much as 20 mm of gap.
+        balance: list[float] = []
+        if shares is not None:
+            nearest = [min(group, key=scene.object_distance) for group in groups]
+            total = sum(w * scene.outward_normal(g) for w, g in zip(shares, nearest, strict=True))
+            balance = list(20.0 * np.asarray(total))
         # A weak pull toward the nominal pose: 10 mm or ~6 degrees away costs as much as 0.5 mm
         # of gap at one pad; it decides along the object's symmetries (a ball, a can's axis).
-        prior = [0.05 * v * 1000.0 for v in x[:3]] + [0.5 * v / 0.1 for v in x[3:]]
-        return np.asarray(gaps + inside + table + prior)
+        prior = [prior_mm * v * 1000.0 for v in x[:3]] + [prior_mm * 10.0 * v / 0.1 for v in x[3:]]
+        return np.asarray(gaps + inside + table + balance + prior)
 
+    vertical = max_shift_m if max_vertical_shift_m is None else max_vertical_shift_m
     bounds = (
-        np.array([-max_shift_m] * 3 + [-rotation_bound] * 3),
-        np.array([max_shift_m] * 3 + [rotation_bound] * 3),
+        np.array([-max_shift_m, -max_shift_m, -vertical] + [-rotation_bound] * 3),
+        np.array([max_shift_m, max_shift_m, vertical] + [rotation_bound] * 3),
     )
     solution = least_squares(
         residuals, np.zeros(6), bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,

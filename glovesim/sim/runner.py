@@ -124,6 +124,10 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     )
 
 
+# How far the solver may move the wrist up or down on an object standing on the table.
+_STANDING_VERTICAL_SHIFT_M = 0.005
+
+
 def place_wrist(
     model: mujoco.MjModel,
     scenario: Scenario,
@@ -151,7 +155,16 @@ def place_wrist(
         mean = final_posture(scenario.pattern)
         posture = np.array([mean[j] for j in JOINT_NAMES])
     if scenario.hand.placement == "solve":
-        placed = solve_placement(model, scenario.grasp, posture, hand_pos, hand_quat)
+        placed = solve_placement(
+            model,
+            scenario.grasp,
+            posture,
+            hand_pos,
+            hand_quat,
+            max_vertical_shift_m=_STANDING_VERTICAL_SHIFT_M
+            if scenario.object.support == "table"
+            else None,
+        )
         hand_pos, hand_quat = placed.pos, placed.quat
         set_hand_pose(model, hand_pos, hand_quat)
     nominal = (hand_length_m / NOMINAL_HAND_LENGTH_M) * np.asarray(scenario.hand.approach)
