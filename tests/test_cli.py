@@ -167,9 +167,9 @@ def test_scenarios_lists_the_packaged_ones(capsys):
 
 def test_run_a_packaged_scenario_by_name_from_anywhere(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "power", "--json"]) == 0
+    assert main(["run", "precision", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["scenario"] == "power" and result["success"] is True
+    assert result["scenario"] == "precision" and result["success"] is True
     assert main(["run", "pwer"]) == 2
     assert "nor a packaged scenario" in capsys.readouterr().err
 
@@ -178,15 +178,15 @@ def test_run_refuses_an_object_outside_unless_allowed(tmp_path, capsys):
     from glovesim.paths import MJCF_DIR, SCENARIOS_DIR
 
     (tmp_path / "elsewhere").mkdir()
-    (tmp_path / "elsewhere" / "ball.xml").write_bytes(
-        (MJCF_DIR / "objects" / "ball.xml").read_bytes()
+    (tmp_path / "elsewhere" / "small_ball.xml").write_bytes(
+        (MJCF_DIR / "objects" / "small_ball.xml").read_bytes()
     )
     (tmp_path / "mine").mkdir()
-    scenario = tmp_path / "mine" / "tripod.toml"
-    text = (SCENARIOS_DIR / "tripod.toml").read_text(encoding="utf-8")
-    scenario.write_text(text.replace('name = "ball"', 'name = "../elsewhere/ball.xml"', 1))
+    scenario = tmp_path / "mine" / "precision.toml"
+    text = (SCENARIOS_DIR / "precision.toml").read_text(encoding="utf-8")
+    scenario.write_text(text.replace('name = "small_ball"', 'name = "../elsewhere/small_ball.xml"', 1))
     assert main(["run", str(scenario)]) == 2
     err = capsys.readouterr().err
-    assert "tripod.toml: [object].name: '../elsewhere/ball.xml'" in err and "outside" in err
+    assert "precision.toml: [object].name: '../elsewhere/small_ball.xml'" in err and "outside" in err
     assert err.count("\n") == 1
     assert main(["run", str(scenario), "--allow-outside"]) == 0

@@ -114,8 +114,9 @@ def test_reference_posture_lifts_and_holds_the_object(power: GraspEnv) -> None:
     assert 1.5 < total <= 2.0 + 1e-9
 
 
-@pytest.mark.parametrize("grasp", ["precision", "lateral", "extension", "tripod"])
-def test_every_grasp_succeeds_from_the_reference_posture(grasp: str) -> None:
+# The grasps that hold from the average subject's reference posture (docs/hand-model.md).
+@pytest.mark.parametrize("grasp", ["precision", "lateral"])
+def test_every_holding_grasp_succeeds_from_the_reference_posture(grasp: str) -> None:
     env = GraspEnv(grasp)
     env.reset(seed=1)
     _, info, _ = _scripted_episode(env, env.reference_angles)

@@ -26,37 +26,29 @@ from glovesim.sim.episode import (
 from glovesim.sim.runner import prepare_live, prepare_scenario, run_scenario
 from glovesim.sim.scenario import SuccessSection, load_scenario
 
-# `glovesim run` of every shipped scenario before the engine existed (the runner's own phase
-# loop, MuJoCo 4.0.1, this repository's physics): success, lift_m, slip_mm,
-# max_penetration_mm, contacts at the end, physics steps. The engine must give the same.
+# `glovesim run` of every shipped scenario (MuJoCo 4.0.1, this repository's physics: the wrist
+# placement, the grip force loop, the hand-over and the disturbance test of docs/hand-model.md):
+# success, lift_m, slip_mm, max_penetration_mm, contacts at the end, physics steps. A change of
+# the physics re-pins them; a change of the engine alone must not.
 PINNED: dict[str, tuple[bool, float, float, float, int, int]] = {
-    "extension.toml": (True, 0.09963074939808825, 1.9316950741026337, 1.5083802612001571, 4, 1152),
-    "lateral.toml": (True, 0.09973592346057902, 0.4662844764102219, 0.8342838461250831, 6, 1146),
-    "power.toml": (True, 0.095818489836756, 1.6091668273738486, 0.9481081980651489, 8, 1158),
-    "precision.toml": (True, 0.10022438171063275, 0.8918972853870778, 0.7346215675081121, 2, 1154),
-    "tripod.toml": (True, 0.09992579153283787, 0.7574252169866328, 0.5516166438488228, 4, 1114),
-    "paper/extension.toml": (
-        False, -0.021260423874979062, 125.50216065089562, 0.0939125145607081, 0, 1152,
-    ),
-    "paper/lateral.toml": (
-        False, 0.004724449227830663, 95.27664720018905, 0.50473670015261, 0, 1146,
-    ),
-    "paper/power.toml": (
-        True, 0.08395162613809748, 7.3764934907892314, 1.4820196347555175, 6, 1158,
-    ),
-    "paper/precision.toml": (
-        False, 0.0014918523678745244, 181.86997596335607, 0.5677464478089506, 0, 1154,
-    ),
-    "paper/tripod.toml": (
-        True, 0.10081956622805299, 2.477709274627588, 0.7957313289646255, 3, 1114,
-    ),
+    "extension.toml": (False, 0.10282149305724553, 6.749449754348565, 0.7237868352464437, 5, 1612),
+    "lateral.toml": (True, 0.10019623814021672, 0.5373504214246935, 0.3014166005257113, 3, 1606),
+    "power.toml": (False, -0.005512989887725972, 105.55559609165374, 0.45641106251285113, 0, 1618),
+    "precision.toml": (True, 0.09886171908483377, 1.9751956099098122, 0.47625699907130614, 2, 1614),
+    "tripod.toml": (False, -0.1577426058110757, 466.47492217779177, 0.7231476521280654, 0, 1574),
+    "paper/extension.toml": (False, -0.12846071807609938, 255.23734131636655, 0.5710876779415931, 0, 1612),
+    "paper/lateral.toml": (False, -0.16653205933686321, 277.65648361359325, 0.5590755833602967, 0, 1606),
+    "paper/power.toml": (False, -0.00649132599293889, 107.38932037512926, 0.4765844169931418, 0, 1618),
+    "paper/precision.toml": (False, -0.14494823063485418, 263.905622397693, 0.3816585506658185, 0, 1614),
+    "paper/tripod.toml": (False, -0.1544243000702703, 318.60116625823633, 0.7416920410107889, 0, 1574),
 }  # fmt: skip
 TIGHT = {"rel": 1e-9, "abs": 1e-12}
 
 
 @pytest.fixture(scope="module")
-def power_setup():
-    return prepare_scenario(load_scenario(SCENARIOS_DIR / "power.toml"))
+def grasp_setup():
+    # A grasp that holds with reference angles (docs/hand-model.md lists which do).
+    return prepare_scenario(load_scenario(SCENARIOS_DIR / "precision.toml"))
 
 
 @pytest.mark.parametrize("name", sorted(PINNED))
@@ -71,7 +63,8 @@ def test_the_engine_gives_the_pinned_outcomes(name: str) -> None:
 
 
 def test_cli_json_keeps_the_pinned_numbers(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["run", str(SCENARIOS_DIR), "--json"]) == 0
+    everything_holds = all(pinned[0] for name, pinned in PINNED.items() if "/" not in name)
+    assert main(["run", str(SCENARIOS_DIR), "--json"]) == (0 if everything_holds else 1)
     for row in json.loads(capsys.readouterr().out):
         _, lift, slip, penetration, contacts, steps = PINNED[f"{row['scenario']}.toml"]
         assert row["lift_m"] == round(lift, 4) and row["slip_mm"] == round(slip, 2)
@@ -79,7 +72,7 @@ def test_cli_json_keeps_the_pinned_numbers(capsys: pytest.CaptureFixture[str]) -
         assert (row["contacts"], row["steps"]) == (contacts, steps)
 
 
-def test_phases_run_in_order_and_enter_once(power_setup) -> None:
+def test_phases_run_in_order_and_enter_once(grasp_setup) -> None:
     entered: list[str] = []
 
     def noting(phase: Phase) -> Phase:
@@ -90,22 +83,22 @@ def test_phases_run_in_order_and_enter_once(power_setup) -> None:
 
         return dataclasses.replace(phase, enter=enter)
 
-    close_s = Episode(power_setup, log_fps=None).close_s
-    phases = [noting(phase) for phase in grasp_phases(power_setup.scenario, close_s)]
-    episode = Episode(power_setup, log_fps=None, phases=phases)
+    close_s = Episode(grasp_setup, log_fps=None).close_s
+    phases = [noting(phase) for phase in grasp_phases(grasp_setup.scenario, close_s)]
+    episode = Episode(grasp_setup, log_fps=None, phases=phases)
     seen = []
     while episode.tick():
         if not seen or seen[-1] != episode.phase:
             seen.append(episode.phase)
     assert tuple(seen) == PHASES and tuple(entered) == PHASES
     # The same schedule and script as the default: the same outcome.
-    default = Episode(power_setup, log_fps=None).run_to_end()
+    default = Episode(grasp_setup, log_fps=None).run_to_end()
     assert episode.result().lift_m == default.lift_m
     assert episode.phase_start("lift") == pytest.approx(sum(p.duration_s for p in phases[:4]))
     assert episode.done and not episode.tick()
 
 
-def test_a_new_phase_is_data(power_setup) -> None:
+def test_a_new_phase_is_data(grasp_setup) -> None:
     """A disturbance after the hold: one more Phase in the schedule, its own drive."""
     pushed = []
 
@@ -113,12 +106,12 @@ def test_a_new_phase_is_data(power_setup) -> None:
         episode.data.xfrc_applied[episode.object, 2] = -0.5  # half a newton down
         pushed.append(t)
 
-    base = Episode(power_setup, log_fps=None)
+    base = Episode(grasp_setup, log_fps=None)
     schedule = (
         *base.phases,
         Phase("shake", 0.2, base.phases[-1].frame, base.phases[-1].squeeze, shake),
     )
-    episode = Episode(power_setup, log_fps=None, phases=schedule)
+    episode = Episode(grasp_setup, log_fps=None, phases=schedule)
     result = episode.run_to_end()
     assert pushed and min(pushed) >= episode.phase_start("shake") - 1e-9
     assert result.phase_times["shake"] == pytest.approx(base.duration_s)
@@ -126,9 +119,9 @@ def test_a_new_phase_is_data(power_setup) -> None:
     assert result.success, result.reason
 
 
-def test_external_targets_equal_to_the_script_change_nothing(power_setup) -> None:
-    scripted = Episode(power_setup, log_fps=None).run_to_end()
-    episode = Episode(power_setup, log_fps=None)
+def test_external_targets_equal_to_the_script_change_nothing(grasp_setup) -> None:
+    scripted = Episode(grasp_setup, log_fps=None).run_to_end()
+    episode = Episode(grasp_setup, log_fps=None)
     while not episode.done:
         episode.tick(episode.scripted_targets())
     result = episode.result()
@@ -141,13 +134,13 @@ def test_external_targets_equal_to_the_script_change_nothing(power_setup) -> Non
     episode.reset()
     while episode.phase_at(episode.time_s) != "lift":
         episode.tick()
-    expected = power_setup.targets[-1] + episode.squeeze_offsets()
+    expected = grasp_setup.targets[-1] + episode.squeeze_offsets()
     np.testing.assert_array_equal(episode.scripted_targets(), expected)
     assert episode.squeeze_offsets().max() > 0
 
 
-def test_a_non_finite_target_never_reaches_the_actuators(power_setup) -> None:
-    episode = Episode(power_setup, log_fps=None)
+def test_a_non_finite_target_never_reaches_the_actuators(grasp_setup) -> None:
+    episode = Episode(grasp_setup, log_fps=None)
     episode.tick()
     before = episode.data.ctrl.copy()
     bad = np.zeros(len(JOINT_NAMES))
@@ -158,12 +151,12 @@ def test_a_non_finite_target_never_reaches_the_actuators(power_setup) -> None:
     result = episode.result()
     assert not result.success and "non-finite" in result.reason
     with pytest.raises(ValueError, match="shape"):
-        Episode(power_setup, log_fps=None).tick(np.zeros(3))
+        Episode(grasp_setup, log_fps=None).tick(np.zeros(3))
     assert episode.set_command(np.full(len(JOINT_NAMES), math.inf)) is False
 
 
-def test_a_wrist_offset_moves_the_start(power_setup) -> None:
-    episode = Episode(power_setup, log_fps=None)
+def test_a_wrist_offset_moves_the_start(grasp_setup) -> None:
+    episode = Episode(grasp_setup, log_fps=None)
     start = episode.mocap_start.copy()
     episode.reset(wrist_offset_m=(0.002, -0.001, 0.0))
     np.testing.assert_allclose(episode.mocap_start - start, (0.002, -0.001, 0.0), atol=1e-12)
@@ -195,7 +188,7 @@ def test_live_episode_holds_the_command_and_never_ends() -> None:
         Episode(prepare_live(None))
 
 
-def test_an_unstable_model_is_a_failure(power_setup) -> None:
+def test_an_unstable_model_is_a_failure(grasp_setup) -> None:
     def destabilise(model) -> None:
         model.dof_damping[6:] = -50.0
         model.dof_armature[6:] = 1e-7

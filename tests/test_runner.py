@@ -27,9 +27,10 @@ def results() -> dict:
 # Measured with the grip force loop, object friction by priority and the disturbance test
 # (docs/hand-model.md): these reference grasps do not hold yet.
 _NOT_YET = {
-    "power": "the palm does not reach the can; the fingers' force-limited wrap lets it slide out",
-    "extension": "the book is lost at the release",
-    "tripod": "holds through the hold, lost in the disturbance test",
+    "power": "the glove's power posture is a fist tighter than the can: the open hand's "
+    "fingers meet the can before the palm does, and the can is pushed away",
+    "extension": "the book turns more than 15 degrees in the grip after the hand-over",
+    "tripod": "the three pads do not oppose each other: the ball leaves at the hand-over",
 }
 
 

@@ -137,6 +137,13 @@ class ScenarioSetup:
     # scenario's [hand].approach scaled to the hand.
     approach: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        # What the episodes change on the shared model and put back at every reset: gravity
+        # (the disturbance test turns it) and the held object's weld (the hand-over softens
+        # it), as the model was built.
+        self.gravity = self.model.opt.gravity.copy()
+        self.eq_solref = self.model.eq_solref.copy()
+
 
 @dataclass
 class RunLog:
@@ -577,7 +584,7 @@ class Episode:
         self.mocap = int(model.body_mocapid[model.body(MOCAP_BODY).id])
         self.hold_eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, OBJECT_HOLD)
         # The hand-over softens the held object's weld: every episode starts from the model's.
-        self.hold_solref = model.eq_solref[self.hold_eq].copy() if self.hold_eq >= 0 else None
+        self.hold_solref = setup.eq_solref[self.hold_eq].copy() if self.hold_eq >= 0 else None
         hand_scale = setup.hand_length_m / NOMINAL_HAND_LENGTH_M
         if scenario is None or live:
             self.approach = np.zeros(3)
@@ -598,7 +605,7 @@ class Episode:
         self._log_fps = log_fps
         # Contacts, the grip force loop and the disturbance's gravity (glovesim.sim.contacts,
         # glovesim.sim.grip): only for a scripted grasp of an object.
-        self.gravity = model.opt.gravity.copy()
+        self.gravity = setup.gravity.copy()
         self.gravity_norm = float(np.linalg.norm(self.gravity))
         self.contact_reader = ContactReader(model) if self.object >= 0 else None
         self.object_length = (
@@ -766,8 +773,10 @@ class Episode:
         return phase.squeeze(self, self.time_s) * self.squeeze
 
     def _update_grip(self, phase: Phase) -> None:
-        """One step of the grip force loop on the contacts the last tick left. It presses once
-        the glove has closed the hand (phases that squeeze); before, it only backs off."""
+        """One step of the grip force loop on the contacts the last tick left, for the coming
+        tick (so `scripted_targets` before a tick is what the tick's own script uses). It
+        presses once the glove has closed the hand (phases that squeeze); before, it only backs
+        off."""
         if self.grip is None:
             return
         if not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0:
@@ -821,7 +830,6 @@ class Episode:
         phase = self.phases[index]
         if phase.frame is not None:
             self.frame_index = phase.frame(self, t)
-        self._update_grip(phase)
         if targets_deg is None:
             command = self.scripted_targets()
         else:
@@ -876,6 +884,8 @@ class Episode:
         elif phase == "disturb" and metrics.end_of_hold is not None:
             moved = self.object_state()[1] - metrics.end_of_hold[1]
             metrics.disturbance_m = max(metrics.disturbance_m, float(np.linalg.norm(moved)))
+        if not self.done:
+            self._update_grip(self._coming_phase())
 
     def read_contacts(self, *, geometry: bool = False) -> ContactSnapshot:
         """The hand-object contacts now (glovesim.sim.contacts.ContactReader.read)."""

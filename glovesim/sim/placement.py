@@ -35,12 +35,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from glovesim.joints import JOINT_NAMES
+from glovesim.joints import FINGERS, JOINT_NAMES
 from glovesim.sim.episode import minimum_jerk
 from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 
 __all__ = [
     "GRASP_PADS",
+    "WRAP_GRASPS",
     "GRASP_PAD_WEIGHTS",
     "Placement",
     "approach_directions",
@@ -85,6 +86,16 @@ GRASP_BALANCE: dict[str, tuple[float, ...]] = {
     "tripod": (0.5, 0.25, 0.25),
     "extension": (0.5, 0.125, 0.125, 0.125, 0.125),
 }
+
+# Grasps that wrap the object: the posture's fingers may end inside it (they close on its
+# surface and stop there, the grip loop bounding their force), so their groups only have to
+# reach it (a one-sided gap) and the phalanges are allowed inside; the palm, and the rest of
+# the hand, must lie on it, not in it. A person's power wrap of a can is looser than the same
+# person's fist; the glove records the wrap, the can decides where the fingers stop.
+WRAP_GRASPS: frozenset[str] = frozenset({"power"})
+
+# What a unit imbalance of the pads' weighted normals costs, in mm of gap.
+BALANCE_WEIGHT = 100.0
 
 # The pull toward the nominal pose, per mm of wrist shift (default 0.05: 10 mm away costs as
 # much as 0.5 mm of gap at one pad). The can is free along its axis for the solver: the
@@ -248,20 +259,30 @@ def solve_placement(
     prior_mm = GRASP_PRIOR_PER_MM.get(grasp, 0.05)
     shares = GRASP_BALANCE.get(grasp)
     pad_geoms = {g for group in groups for g in group}
+    wrap = grasp in WRAP_GRASPS
+    if wrap:
+        # Every phalanx of the thumb and the fingers may end inside (the thumb's metacarpal,
+        # part of the palm's flesh, may not).
+        for name, g in names.items():
+            if name.split("_", 1)[0] in FINGERS and name != "thumb_metacarpal":
+                pad_geoms.add(g)
     others = [int(g) for g in scene.hand if int(g) not in pad_geoms]
     centre = np.asarray(model.body(OBJECT_BODY).pos, dtype=float).copy()
     pos0 = np.asarray(pos0, dtype=float)
     quat0 = np.asarray(quat0, dtype=float)
     rotation_bound = np.radians(min(max_rotation_deg, GRASP_MAX_ROTATION_DEG.get(grasp, 90.0)))
 
+    balancing = [False]
+
     def residuals(x: np.ndarray) -> np.ndarray:
         pos, quat = _compose(x, pos0, quat0, centre)
         scene.pose(pos, quat)
         # Contact groups: 1 mm of gap or depth costs 1.
-        gaps = [
-            weight * min(scene.object_distance(g) for g in group) * 1000.0
-            for weight, group in zip(weights, groups, strict=True)
-        ]
+        gaps = []
+        for k, (weight, group) in enumerate(zip(weights, groups, strict=True)):
+            gap = min(scene.object_distance(g) for g in group) * 1000.0
+            # A wrapping finger only has to reach the object (the palm, group 0, lies on it).
+            gaps.append(weight * (max(gap, 0.0) if wrap and k > 0 else gap))
         # Anything else inside the object (or closer than the clearance) costs three times as
         # much; so does the hand closer to the table than its clearance.
         # (Distances beyond 2 cm only matter as "far enough": MuJoCo stops looking there.)
@@ -276,10 +297,10 @@ def solve_placement(
         # presses with, cancel (the object is in balance between them, not squeezed out); a
         # unit imbalance costs as much as 20 mm of gap.
         balance: list[float] = []
-        if shares is not None:
+        if shares is not None and balancing[0]:
             nearest = [min(group, key=scene.object_distance) for group in groups]
             total = sum(w * scene.outward_normal(g) for w, g in zip(shares, nearest, strict=True))
-            balance = list(20.0 * np.asarray(total))
+            balance = list(BALANCE_WEIGHT * np.asarray(total))
         # A weak pull toward the nominal pose: 10 mm or ~6 degrees away costs as much as 0.5 mm
         # of gap at one pad; it decides along the object's symmetries (a ball, a can's axis).
         prior = [prior_mm * v * 1000.0 for v in x[:3]] + [prior_mm * 10.0 * v / 0.1 for v in x[3:]]
@@ -290,10 +311,17 @@ def solve_placement(
         np.array([-max_shift_m, -max_shift_m, -vertical] + [-rotation_bound] * 3),
         np.array([max_shift_m, max_shift_m, vertical] + [rotation_bound] * 3),
     )
-    solution = least_squares(
-        residuals, np.zeros(6), bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
-        max_nfev=30,
-    )  # fmt: skip
+    # Two stages: the pads onto the surface, then (for opposed grasps) the balance of their
+    # normals from there: from a start with pads deep inside the object the normals mean
+    # little and the balance alone would settle in a poor pose.
+    start = np.zeros(6)
+    for stage in (False, True) if shares is not None else (False,):
+        balancing[0] = stage
+        solution = least_squares(
+            residuals, start, bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
+            max_nfev=40,
+        )  # fmt: skip
+        start = solution.x
     pos, quat = _compose(solution.x, pos0, quat0, centre)
     scene.pose(pos, quat)
     gaps = tuple(min(scene.object_distance(g) for g in group) * 1000.0 for group in groups)

@@ -217,8 +217,10 @@ class Renderer:
         ghost: mujoco.MjData | None = None,
         ghost_geoms: np.ndarray | None = None,
         label: str | None = None,
+        caption: str | None = None,
     ) -> np.ndarray:
-        """Render `data`; with `ghost`, add its geoms listed in `ghost_geoms` translucently."""
+        """Render `data`; with `ghost`, add its geoms listed in `ghost_geoms` translucently.
+        label: a title at the top left; caption: a line at the bottom left (the outcome)."""
         if self._context is None:
             raise RenderError("the renderer is closed")
         self._gl.make_current()
@@ -237,6 +239,15 @@ class Renderer:
                 mujoco.mjtGridPos.mjGRID_TOPLEFT,
                 self._viewport,
                 label,
+                "",
+                self._context,
+            )
+        if caption:
+            mujoco.mjr_overlay(
+                mujoco.mjtFont.mjFONT_NORMAL,
+                mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
+                self._viewport,
+                caption,
                 "",
                 self._context,
             )
@@ -486,11 +497,16 @@ class _Scenes:
 
 
 def _compose(
-    renderer: Renderer, scenes: _Scenes, index: int, view: CameraView | str, layout: str
+    renderer: Renderer,
+    scenes: _Scenes,
+    index: int,
+    view: CameraView | str,
+    layout: str,
+    caption: str | None = None,
 ) -> np.ndarray:
     scenes.set(index)
     if scenes.ghost is None:
-        return renderer.render(scenes.data, view)
+        return renderer.render(scenes.data, view, caption=caption)
     if layout == "ghost":
         return renderer.render(
             scenes.data,
@@ -498,8 +514,9 @@ def _compose(
             ghost=scenes.ghost,
             ghost_geoms=scenes.hand_geoms,
             label="violet: reference",
+            caption=caption,
         )
-    simulated = renderer.render(scenes.data, view, label="simulated")
+    simulated = renderer.render(scenes.data, view, label="simulated", caption=caption)
     reference = renderer.render(scenes.ghost, view, label="reference")
     gap = np.full((simulated.shape[0], 4, 3), 255, dtype=np.uint8)
     return np.concatenate([simulated, gap, reference], axis=1)
@@ -594,15 +611,20 @@ def render_picture(
     azimuth: float | None = None,
     elevation: float = -25.0,
     shadows: bool = True,
+    caption: str | None = None,
 ) -> Path:
-    """Write a PNG of one state (the held grasp), with the reference posture where given."""
+    """Write a PNG of one state (the held grasp), with the reference posture where given.
+
+    qpos may hold several states (T, nq): the camera frames all of them (the object on the
+    table and lifted, so the lift shows) and the picture is of the last. caption: a line at
+    the bottom (the run's outcome)."""
     target = Path(path)
     if target.suffix.lower() not in PICTURE_SUFFIXES:
         raise RenderError(f"{target}: a picture must be a .png file")
     scenes = _prepare(model, qpos, reference_qpos, mocap_pos, mocap_quat, layout)
     view = _view_for(scenes, camera, azimuth, elevation, width / height)
     with Renderer(scenes.model, width, height, shadows=shadows) as renderer:
-        image = _compose(renderer, scenes, len(scenes) - 1, view, layout)
+        image = _compose(renderer, scenes, len(scenes) - 1, view, layout, caption)
     import imageio.v2 as imageio
 
     with atomic_path(target) as tmp:
@@ -627,6 +649,7 @@ def render_video(
     elevation: float = -25.0,
     shadows: bool = False,
     samples: int = 2,
+    caption: str | None = None,
 ) -> Path:
     """Write an MP4 (H.264) or GIF with one image per row of `qpos_frames`, played at `fps`.
 
@@ -650,9 +673,12 @@ def render_video(
         atomic_path(target) as tmp,
     ):
         if suffix == ".mp4":
-            _write_mp4(tmp, renderer, scenes, views, layout, fps)
+            _write_mp4(tmp, renderer, scenes, views, layout, fps, caption)
         else:
-            frames = [_compose(renderer, scenes, i, views[i], layout) for i in range(len(scenes))]
+            frames = [
+                _compose(renderer, scenes, i, views[i], layout, caption)
+                for i in range(len(scenes))
+            ]
             import imageio.v2 as imageio
 
             imageio.mimwrite(tmp, frames, format="GIF", duration=1000.0 / fps, loop=0)
@@ -666,13 +692,14 @@ def _write_mp4(
     views: Sequence[CameraView | str],
     layout: str,
     fps: float,
+    caption: str | None = None,
 ) -> None:
     import imageio_ffmpeg
 
     writer = None
     try:
         for index in range(len(scenes)):
-            image = _compose(renderer, scenes, index, views[index], layout)
+            image = _compose(renderer, scenes, index, views[index], layout, caption)
             if writer is None:
                 height, width = image.shape[:2]
                 writer = imageio_ffmpeg.write_frames(

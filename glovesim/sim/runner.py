@@ -248,15 +248,34 @@ def run_scenario(
 
 
 def render_result(result: RunResult, path: str | Path) -> Path:
-    """A picture (.png: the held grasp at the end) or a video (.mp4 / .gif) of a logged run,
-    with the reference posture beside it when the source has one (glovesim.sim.render)."""
+    """A picture (.png) or a video (.mp4 / .gif) of a logged run, with the reference posture
+    beside it when the source has one (glovesim.sim.render), and the outcome written under it
+    ("held: ..." or "FAILED: <reason>").
+
+    The picture is the end of the hold (before the disturbance test turns gravity), framed
+    together with the first state, so the table the object was lifted from is in view."""
     if result.log is None or result.model is None:
         raise GlovesimError("this run kept no log to render (run with log_fps set)")
     try:
-        from glovesim.sim.render import render_file
+        from glovesim.sim.render import PICTURE_SUFFIXES, render_file, render_picture
     except ImportError as error:
         raise GlovesimError(f"rendering is unavailable: {error}") from None
     log = result.log
+    caption = _outcome_caption(result)
+    if Path(path).suffix.lower() in PICTURE_SUFFIXES:
+        held = [i for i, phase in enumerate(log.phase) if phase == "hold"]
+        last = held[-1] if held else len(log.phase) - 1
+        rows = [0, last]
+        reference = None if log.reference_qpos is None else log.reference_qpos[last]
+        return render_picture(
+            result.model,
+            log.qpos[rows],
+            path,
+            reference_qpos=reference,
+            mocap_pos=log.mocap_pos[last],
+            mocap_quat=log.mocap_quat[last],
+            caption=caption,
+        )
     return render_file(
         result.model,
         log.qpos,
@@ -265,7 +284,18 @@ def render_result(result: RunResult, path: str | Path) -> Path:
         reference_frames=log.reference_qpos,
         mocap_pos=log.mocap_pos,
         mocap_quat=log.mocap_quat,
+        caption=caption,
     )
+
+
+def _outcome_caption(result: RunResult, width: int = 90) -> str:
+    if result.success:
+        return (
+            f"held: lifted {result.lift_m * 100:.1f} cm, slip {result.slip_mm:.1f} mm, "
+            f"{result.total_normal_force_n:.1f} N ({result.force_per_weight:.0f} x weight)"
+        )
+    text = f"FAILED: {result.reason}"
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def run_path(
