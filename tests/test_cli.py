@@ -184,9 +184,13 @@ def test_run_refuses_an_object_outside_unless_allowed(tmp_path, capsys):
     (tmp_path / "mine").mkdir()
     scenario = tmp_path / "mine" / "precision.toml"
     text = (SCENARIOS_DIR / "precision.toml").read_text(encoding="utf-8")
-    scenario.write_text(text.replace('name = "small_ball"', 'name = "../elsewhere/small_ball.xml"', 1))
+    scenario.write_text(
+        text.replace('name = "small_ball"', 'name = "../elsewhere/small_ball.xml"', 1)
+    )
     assert main(["run", str(scenario)]) == 2
     err = capsys.readouterr().err
-    assert "precision.toml: [object].name: '../elsewhere/small_ball.xml'" in err and "outside" in err
+    assert (
+        "precision.toml: [object].name: '../elsewhere/small_ball.xml'" in err and "outside" in err
+    )
     assert err.count("\n") == 1
     assert main(["run", str(scenario), "--allow-outside"]) == 0

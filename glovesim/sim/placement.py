@@ -41,8 +41,8 @@ from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 
 __all__ = [
     "GRASP_PADS",
-    "WRAP_GRASPS",
     "GRASP_PAD_WEIGHTS",
+    "WRAP_GRASPS",
     "Placement",
     "approach_directions",
     "approach_distance",

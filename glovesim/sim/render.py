@@ -676,8 +676,7 @@ def render_video(
             _write_mp4(tmp, renderer, scenes, views, layout, fps, caption)
         else:
             frames = [
-                _compose(renderer, scenes, i, views[i], layout, caption)
-                for i in range(len(scenes))
+                _compose(renderer, scenes, i, views[i], layout, caption) for i in range(len(scenes))
             ]
             import imageio.v2 as imageio
 

@@ -288,7 +288,7 @@ def render_result(result: RunResult, path: str | Path) -> Path:
     )
 
 
-def _outcome_caption(result: RunResult, width: int = 90) -> str:
+def _outcome_caption(result: RunResult, width: int = 64) -> str:
     if result.success:
         return (
             f"held: lifted {result.lift_m * 100:.1f} cm, slip {result.slip_mm:.1f} mm, "
