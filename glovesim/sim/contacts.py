@@ -136,6 +136,20 @@ class ContactReader:
         self.friction = float(model.geom_friction[self.object_geom][:, 0].max())
         self._wrench = np.zeros(6)
 
+    def _normal_forces(self, data: mujoco.MjData, rows: np.ndarray) -> np.ndarray:
+        """The normal force of each contact in `rows`, N (>= 0)."""
+        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            # An elliptic cone's constraint force is in the contact frame: its first row is the
+            # normal force (what mj_contactForce returns first), read without a call per contact.
+            address = data.contact.efc_address[rows]
+            forces = np.where(address >= 0, data.efc_force[np.maximum(address, 0)], 0.0)
+        else:
+            forces = np.empty(len(rows))
+            for k, i in enumerate(rows):
+                mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
+                forces[k] = self._wrench[0]
+        return np.maximum(forces, 0.0)
+
     def read(self, data: mujoco.MjData, *, geometry: bool = False) -> ContactSnapshot:
         """The contacts now; with `geometry`, also their points and normals (for ferrari_canny)."""
         snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
@@ -144,14 +158,18 @@ class ContactReader:
             return snapshot
         geoms = data.contact.geom[:ncon]
         digit_pairs = self.digit_of[geoms]
-        inside = (digit_pairs[:, 0] >= 0) & (digit_pairs[:, 1] >= 0)
-        for i in np.flatnonzero(inside & (digit_pairs[:, 0] != digit_pairs[:, 1])):
-            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
-            for d in digit_pairs[i]:
-                name = DIGITS[d]
-                snapshot.self_force[name] = snapshot.self_force.get(name, 0.0) + max(
-                    0.0, float(self._wrench[0])
-                )
+        own = np.flatnonzero(
+            (digit_pairs[:, 0] >= 0) & (digit_pairs[:, 1] >= 0)
+            & (digit_pairs[:, 0] != digit_pairs[:, 1])
+        )  # fmt: skip
+        if len(own):
+            self_force = np.zeros(len(DIGITS))
+            forces = self._normal_forces(data, own)
+            np.add.at(self_force, digit_pairs[own, 0], forces)
+            np.add.at(self_force, digit_pairs[own, 1], forces)
+            snapshot.self_force = {
+                DIGITS[d]: float(self_force[d]) for d in np.flatnonzero(self_force)
+            }
         first_hand = self.hand_geom[geoms[:, 0]] & self.object_geom[geoms[:, 1]]
         second_hand = self.hand_geom[geoms[:, 1]] & self.object_geom[geoms[:, 0]]
         rows = np.flatnonzero(first_hand | second_hand)
@@ -159,33 +177,27 @@ class ContactReader:
             return snapshot
         snapshot.count = len(rows)
         snapshot.deepest = max(0.0, -float(data.contact.dist[rows].min()))
-        points, normals = [], []
-        for i in rows:
-            contact = data.contact[int(i)]
-            hand = int(geoms[i, 0] if first_hand[i] else geoms[i, 1])
-            digit = DIGITS[self.digit_of[hand]]
-            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
-            normal_force = max(0.0, float(self._wrench[0]))
-            snapshot.force[digit] += normal_force
+        hand = np.where(first_hand[rows], geoms[rows, 0], geoms[rows, 1])
+        digits = self.digit_of[hand]
+        per_digit = np.zeros(len(DIGITS))
+        np.add.at(per_digit, digits, self._normal_forces(data, rows))
+        snapshot.force = {d: float(per_digit[k]) for k, d in enumerate(DIGITS)}
+        # The contact normal points from geom1 to geom2: make it point into the object.
+        normals = data.contact.frame[rows, :3] * np.where(first_hand[rows], 1.0, -1.0)[:, None]
+        for k, g in enumerate(hand):
+            digit = DIGITS[digits[k]]
             snapshot.parts.add(digit)
-            # The contact normal points from geom1 to geom2: make it point into the object.
-            normal = np.array(contact.frame[:3])
-            if not first_hand[i]:
-                normal = -normal
-            if self.distal[hand]:
+            if self.distal[g]:
                 snapshot.parts.add(f"{digit}_tip")
                 if digit == "thumb":
                     snapshot.parts.add("thumb_pad")
-            if digit == "index":
-                radial = data.geom_xmat[hand].reshape(3, 3)[:, 1]
-                if abs(float(radial @ normal)) >= _SIDE_COSINE:
+            if digit == "index" and "index_side" not in snapshot.parts:
+                radial = data.geom_xmat[g].reshape(3, 3)[:, 1]
+                if abs(float(radial @ normals[k])) >= _SIDE_COSINE:
                     snapshot.parts.add("index_side")
-            if geometry:
-                points.append(np.array(contact.pos))
-                normals.append(normal)
-        if geometry and points:
-            snapshot.points = np.asarray(points)
-            snapshot.normals = np.asarray(normals)
+        if geometry:
+            snapshot.points = data.contact.pos[rows].copy()
+            snapshot.normals = normals.copy()
         return snapshot
 
 

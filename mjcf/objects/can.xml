@@ -8,10 +8,11 @@
         and solref/solimp from the geom of higher priority (without priorities, the larger
         friction of the pair: the skin's 1.0 made every object's own friction irrelevant), so
         this friction acts against the skin and a perturbed friction really changes the grip.
-        condim 4 keeps the pads' torsional friction (a pinched ball does not spin about the
-        line between the pads). solref/solimp match the finger pads (hardened contacts).
+        condim 3: the can is wrapped, not pinched, so it needs no torsional friction (the
+        pinched objects carry condim 4), and each of its many contacts costs one row less.
+        solref/solimp match the finger pads (hardened contacts).
       -->
-      <geom condim="4" priority="1" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
+      <geom condim="3" priority="1" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
           rgba="0.75 0.1 0.1 1"/>
     </default>
   </default>
