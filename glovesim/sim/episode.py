@@ -136,6 +136,9 @@ class ScenarioSetup:
     # last [hand].approach_s of the close (glovesim.sim.runner.place_wrist); None: the
     # scenario's [hand].approach scaled to the hand.
     approach: np.ndarray | None = None
+    # The reach ends before the glove starts closing (during the settle: a wrapping hand's
+    # palm comes to the object before its fingers close on it) instead of with the close.
+    reach_before_close: bool = False
 
     def __post_init__(self) -> None:
         # What the episodes change on the shared model and put back at every reset: gravity
@@ -299,13 +302,17 @@ def _squeezed(episode: Episode, t: float) -> float:
 
 
 def _reach(episode: Episode, t: float) -> None:
-    """The wrist travels in from [hand].approach short of the approach pose, arriving when the
-    squeeze begins."""
+    """The wrist travels in from the reach's start, arriving when the squeeze begins (or, for a
+    reach before the close, when the close begins)."""
     if not episode.reaching:
         return
-    approach_s = episode.approach_s
-    reach_start = episode.phase_start("squeeze") - approach_s
-    tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
+    if episode.setup.reach_before_close:
+        settle_s = episode.phase_start("close")
+        tau = t / settle_s if settle_s > 0 else 1.0
+    else:
+        approach_s = episode.approach_s
+        reach_start = episode.phase_start("squeeze") - approach_s
+        tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
     episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
         1.0 - minimum_jerk(tau)
     )

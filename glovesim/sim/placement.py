@@ -365,6 +365,7 @@ def approach_distance(
     at_least_m: float = 0.0,
     tolerance_m: float = 0.001,
     clearance_m: float = 0.002,
+    before_close: bool = False,
     step_m: float = 0.005,
     limit_m: float = 0.1,
     every: int = 8,
@@ -375,7 +376,10 @@ def approach_distance(
     closing hand never sweeps through the object: no hand geom is ever deeper in it than it
     ends in the final grasp plus `tolerance_m` (a thumb whose path crosses the ball before it
     comes to rest beside it would shove the ball away), and the open hand starts clear of it.
-    The smallest such distance from `at_least_m` in steps of `step_m`, at most `limit_m`."""
+    The smallest such distance from `at_least_m` in steps of `step_m`, at most `limit_m`.
+    before_close: the wrist arrives before the glove starts closing (a wrapping hand: its
+    fingers close on the object after the palm has come to it), so only the open hand's start
+    must be clear; the fingers may then meet the object as deep as they end in the grasp."""
     times = np.asarray(times, dtype=float)
     postures = np.asarray(postures_deg, dtype=float)
     direction = np.asarray(direction, dtype=float)
@@ -388,7 +392,7 @@ def approach_distance(
     allowed -= tolerance_m
     end = float(times[-1])
     start = end - approach_s
-    rows = list(range(0, len(times) - 1, every))
+    rows = [0] if before_close else list(range(0, len(times) - 1, every))
     # The posture and the distance of every frame to the object with the wrist in place; the
     # wrist's offset along the approach only moves the hand, so each candidate distance
     # re-poses the same postures.
@@ -397,7 +401,7 @@ def approach_distance(
         clear = True
         for k in rows:
             tau = (times[k] - start) / approach_s if approach_s > 0 else 1.0
-            shift = back * (1.0 - minimum_jerk(tau))
+            shift = back if before_close else back * (1.0 - minimum_jerk(tau))
             scene.set_posture(postures[k])
             scene.pose(pos - shift * direction, quat)
             # The open hand (first frame) starts clear; later frames may go no deeper than the

@@ -37,6 +37,7 @@ from glovesim.sim.hand import (
     build_scene,
 )
 from glovesim.sim.placement import (
+    WRAP_GRASPS,
     approach_directions,
     approach_distance,
     set_hand_pose,
@@ -111,6 +112,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     hand_pos, hand_quat, approach = place_wrist(
         model, scenario, frames, targets, hand_pos, hand_quat, hand_length_m
     )
+    reach_before_close = scenario.grasp in WRAP_GRASPS and not np.any(scenario.hand.approach)
     return ScenarioSetup(
         scenario=scenario,
         model=model,
@@ -121,6 +123,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         hand_pos=hand_pos,
         hand_quat=hand_quat,
         approach=approach,
+        reach_before_close=reach_before_close,
     )
 
 
@@ -184,6 +187,7 @@ def place_wrist(
             direction,
             approach_s,
             at_least_m=float(np.linalg.norm(nominal)),
+            before_close=scenario.grasp in WRAP_GRASPS and not np.any(nominal),
             limit_m=0.06 if best is None else best[0],
         )
         if best is None or back < best[0]:
