@@ -15,7 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from glovesim.atomic import atomic_write
-from glovesim.data import Recording, normalised_time, read_recording, write_recording
+from glovesim.data import (
+    ESTIMATE_DECIMALS,
+    Recording,
+    normalised_time,
+    read_recording,
+    write_recording,
+)
 from glovesim.errors import CalibrationError, DataFormatError
 from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
 from glovesim.estimators.base import CLAMP_MODES
@@ -377,9 +383,12 @@ def estimate_file(
 ) -> EstimateReport:
     """`glovesim estimate`: angles for every frame of a recording, written as CSV."""
     estimator = load_calibration(calibration)
-    recording = read_recording(input_csv, require_sensors=True)
+    # The estimate carries trial, pattern and t over; reading nothing else halves the cost.
+    recording = read_recording(
+        input_csv, require_sensors=True, columns=("trial", "pattern", "t", *SENSOR_COLUMNS)
+    )
     estimate = estimate_recording(estimator, recording)
-    write_recording(output, estimate)
+    write_recording(output, estimate, decimals=ESTIMATE_DECIMALS)
     sensors = recording.sensors
     assert sensors is not None
     low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high

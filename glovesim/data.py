@@ -1,7 +1,9 @@
-"""The interchange CSV of ../shared/docs/data-format.md: read, validate, write (atomically).
+"""The interchange CSV of docs/data-format.md: read, validate, write (atomically).
 
-Files whose name ends in .npz are the binary twin: the same columns, one array each, for
-recordings too large for CSV to be quick. They are loaded without pickle.
+Files whose name ends in .npz are the binary twin: the same columns, one array each, exact,
+loaded without pickle. The CSV parsing and formatting itself lives in glovesim/table_io.py;
+this module knows what the columns mean: which are numbers, which are required, the physical
+range of each (LIMITS) and the bounds on a file (MAX_FILE_BYTES, MAX_ROWS, MAX_SPAN_S).
 
 A `Recording` holds one file's samples column-wise: trial and pattern labels, time, the five
 sensor values (when present), the angle columns present, and any extra columns, passed through.
@@ -9,8 +11,6 @@ sensor values (when present), the angle columns present, and any extra columns, 
 
 from __future__ import annotations
 
-import csv
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,14 +20,41 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.errors import DataFormatError
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS, ratio_column
+from glovesim.table_io import read_csv_columns, read_csv_header, write_csv_columns
 
 __all__ = [
+    "ANGLE_LIMIT_DEG",
+    "ESTIMATE_DECIMALS",
+    "MAX_FILE_BYTES",
+    "MAX_ROWS",
+    "MAX_SPAN_S",
+    "RATIO_LIMIT",
+    "SENSOR_LIMITS",
+    "TIME_LIMIT_S",
     "Recording",
     "Trial",
     "normalised_time",
     "read_recording",
     "write_recording",
 ]
+
+# Bounds on one file, so that no input can make a command hang or eat the machine's memory.
+MAX_FILE_BYTES = 2 * 1024**3  # a 5 M-row recording with every column fits twice over
+MAX_ROWS = 5_000_000  # 14 h at 100 Hz; about 1.1 GB of float64 with all 28 columns
+# The sum over trials of each trial's time span. `glovesim sense` resamples every trial on the
+# glove's clock, so its output has about span x rate rows: 10 h at 100 Hz is 3.6 M rows.
+MAX_SPAN_S = 36_000.0
+TIME_LIMIT_S = 1e7  # |t|: time since the start of a trial, so a few hours at most in practice
+
+# Physical ranges. The DG5 reports 0..1000; a synthetic glove without saturation (and drift)
+# can leave that range, so files allow one full scale either side. Angles: one full turn.
+SENSOR_LIMITS = (-1000.0, 2000.0)
+ANGLE_LIMIT_DEG = 360.0
+RATIO_LIMIT = 1000.0  # r_p are blend weights (0..1); the bound only keeps sums finite
+
+# Estimates are written with this many decimals in angle (degrees) and ratio columns: 1e-4
+# deg is far below any glove's resolution. Time is written exactly; .npz files are exact.
+ESTIMATE_DECIMALS = 4
 
 
 @dataclass(frozen=True)
@@ -88,22 +115,18 @@ class Recording:
 
     def trials(self) -> list[Trial]:
         """The trials in order of first appearance. A trial's rows need not be contiguous."""
-        order: dict[str, list[int]] = {}
-        for index, name in enumerate(self.trial):
-            order.setdefault(name, []).append(index)
-        trials = []
-        for name, rows in order.items():
-            index = np.asarray(rows, dtype=np.intp)
-            trials.append(Trial(name=name, pattern=str(self.pattern[index[0]]), rows=index))
-        return trials
+        names, codes = _first_appearance(self.trial)
+        rows = np.argsort(codes, kind="stable")
+        bounds = np.cumsum(np.bincount(codes, minlength=len(names)))[:-1]
+        return [
+            Trial(name=name, pattern=str(self.pattern[index[0]]), rows=index)
+            for name, index in zip(names, np.split(rows, bounds), strict=True)
+        ]
 
     def patterns(self) -> list[str]:
         """Pattern names in order of first appearance (empty names skipped)."""
-        seen: dict[str, None] = {}
-        for name in self.pattern:
-            if name:
-                seen.setdefault(str(name), None)
-        return list(seen)
+        names, _ = _first_appearance(self.pattern)
+        return [str(name) for name in names if name]
 
     def select(self, rows: np.ndarray) -> Recording:
         """A new recording holding only `rows` (an index or boolean array)."""
@@ -144,6 +167,19 @@ class Recording:
         )
 
 
+def _first_appearance(labels: np.ndarray) -> tuple[list, np.ndarray]:
+    """The distinct labels in order of first appearance, and each row's index among them."""
+    if len(labels) == 0:
+        return [], np.zeros(0, dtype=np.intp)
+    codes_of: dict[object, int] = {}
+    codes = np.fromiter(
+        (codes_of.setdefault(label, len(codes_of)) for label in labels),
+        dtype=np.intp,
+        count=len(labels),
+    )
+    return list(codes_of), codes
+
+
 def normalised_time(t: np.ndarray) -> np.ndarray:
     """A trial's time rescaled to run from 0 (its first sample) to 1 (its last)."""
     t = np.asarray(t, dtype=float)
@@ -153,64 +189,37 @@ def normalised_time(t: np.ndarray) -> np.ndarray:
     return (t - t[0]) / span
 
 
-def _parse_float(text: str, path: str, row: int, column: str, *, required: bool) -> float:
-    text = text.strip()
-    if not text:
-        if required:
-            raise DataFormatError(path, "empty cell (a missing value)", row=row, column=column)
-        return math.nan
-    try:
-        value = float(text)
-    except ValueError:
-        raise DataFormatError(path, f"not a number: {text!r}", row=row, column=column) from None
-    if not math.isfinite(value):
-        raise DataFormatError(path, f"not a finite number: {text!r}", row=row, column=column)
-    return value
-
-
 def read_recording(
     path: str | Path,
     *,
     require_sensors: bool = False,
     require_angles: bool = False,
     require_patterns: bool = False,
+    columns: Iterable[str] | None = None,
 ) -> Recording:
-    """Read and validate an interchange CSV.
+    """Read and validate an interchange CSV (or its .npz twin).
+
+    `columns` reads only the named columns of a CSV (the others are neither parsed nor checked,
+    as if absent): `glovesim estimate` needs only trial, pattern, t and the sensors.
 
     Sensor cells must be finite numbers when the sensor columns exist; angle cells must be
-    finite when present (an empty angle cell is missing and reads as NaN); a bad cell raises a
-    DataFormatError naming file, row and column. A file without a `t` column gets the row
-    index at 100 Hz within each trial; one without `trial` is a single trial."""
+    finite when present (an empty angle cell is missing and reads as NaN); every value must lie
+    in its physical range (LIMITS) and the file within MAX_FILE_BYTES, MAX_ROWS and
+    MAX_SPAN_S. A bad cell raises a DataFormatError naming file, row and column. A file
+    without a `t` column gets the row index at 100 Hz within each trial; one without `trial`
+    is a single trial."""
     path = str(path)
     if path.endswith(".npz"):
         recording = _read_npz(path)
         _check_requirements(recording, path, require_sensors, require_angles, require_patterns)
         _check_time(recording, path)
         return recording
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as handle:
-            reader = csv.reader(handle)
-            header = next(reader, None)
-            body = list(reader)
-    except FileNotFoundError:
-        raise DataFormatError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataFormatError(path, "is a directory, not a CSV file") from None
-    except (csv.Error, UnicodeDecodeError) as error:
-        raise DataFormatError(path, f"not a readable CSV file ({error})") from None
-    except OSError as error:
-        raise DataFormatError(path, f"cannot read: {error.strerror}") from None
-    if header is None or not any(cell.strip() for cell in header):
-        raise DataFormatError(path, "empty file: no header row")
-    header = [cell.strip() for cell in header]
+    header = read_csv_header(path, max_bytes=MAX_FILE_BYTES)
     duplicates = sorted({c for c in header if header.count(c) > 1})
     if duplicates:
         raise DataFormatError(path, f"duplicate column(s): {', '.join(duplicates)}", row=1)
-    while body and not any(cell.strip() for cell in body[-1]):
-        body.pop()
-    if not body:
-        raise DataFormatError(path, "no data rows after the header")
-    index = {name: i for i, name in enumerate(header)}
+    include = None if columns is None else set(columns)
+    index = {name: i for i, name in enumerate(header) if include is None or name in include}
 
     present_sensors = [c for c in SENSOR_COLUMNS if c in index]
     if present_sensors and len(present_sensors) < len(SENSOR_COLUMNS):
@@ -223,71 +232,92 @@ def read_recording(
         raise DataFormatError(path, "no angle columns (such as index_pip)", row=1)
     if require_patterns and "pattern" not in index:
         raise DataFormatError(path, "missing column 'pattern'", row=1)
-    ratio_names = [c[2:] for c in header if c.startswith("r_") and len(c) > 2]
+    ratio_names = [c[2:] for c in index if c.startswith("r_") and len(c) > 2]
+    ratio_columns = [ratio_column(p) for p in ratio_names]
     known = set(SENSOR_COLUMNS) | set(angle_names) | {"trial", "pattern", "t"}
-    known |= {ratio_column(p) for p in ratio_names}
-    extra_names = [c for c in header if c not in known]
+    known |= set(ratio_columns)
+    extra_names = [c for c in index if c not in known]
+    required = [*present_sensors, *(["t"] if "t" in index else [])]
+    numeric = [*required, *angle_names, *ratio_columns]
 
-    n = len(body)
-    width = len(header)
-    trial = np.empty(n, dtype=object)
-    pattern = np.empty(n, dtype=object)
-    t = np.empty(n)
-    sensors = np.empty((n, len(SENSOR_COLUMNS))) if present_sensors else None
-    angles = {name: np.empty(n) for name in angle_names}
-    ratios = {name: np.empty(n) for name in ratio_names}
-    extra = {name: np.empty(n, dtype=object) for name in extra_names}
-    i_trial = index.get("trial")
-    i_pattern = index.get("pattern")
-    i_t = index.get("t")
-    sensor_idx = [index[c] for c in SENSOR_COLUMNS] if present_sensors else []
-    angle_idx = [(name, index[name]) for name in angle_names]
-    ratio_idx = [(name, index[ratio_column(name)]) for name in ratio_names]
-    extra_idx = [(name, index[name]) for name in extra_names]
-    for k, cells in enumerate(body):
-        row = k + 2
-        if len(cells) != width:
-            if not any(cell.strip() for cell in cells):
-                raise DataFormatError(path, "blank line inside the data", row=row)
+    cells = read_csv_columns(
+        path, header, numeric=numeric, required=required, max_rows=MAX_ROWS, include=index
+    )
+    n = len(next(iter(cells.values())))
+    for name in numeric:
+        _check_range(path, name, cells[name], rows=True)
+    trial = _stripped(cells["trial"]) if "trial" in index else _constant("trial", n)
+    empty = np.flatnonzero(trial == "")
+    if len(empty):
+        raise DataFormatError(path, "empty trial name", row=int(empty[0]) + 2, column="trial")
+    pattern = _stripped(cells["pattern"]) if "pattern" in index else _constant("", n)
+    if require_patterns:
+        empty = np.flatnonzero(pattern == "")
+        if len(empty):
             raise DataFormatError(
-                path, f"has {len(cells)} cells, the header has {width} columns", row=row
+                path, "empty pattern name", row=int(empty[0]) + 2, column="pattern"
             )
-        trial[k] = cells[i_trial].strip() if i_trial is not None else "trial"
-        if not trial[k]:
-            raise DataFormatError(path, "empty trial name", row=row, column="trial")
-        pattern[k] = cells[i_pattern].strip() if i_pattern is not None else ""
-        if require_patterns and not pattern[k]:
-            raise DataFormatError(path, "empty pattern name", row=row, column="pattern")
-        t[k] = _parse_float(cells[i_t], path, row, "t", required=True) if i_t is not None else 0.0
-        for j, column in enumerate(sensor_idx):
-            sensors[k, j] = _parse_float(  # type: ignore[index]
-                cells[column], path, row, SENSOR_COLUMNS[j], required=True
-            )
-        for name, column in angle_idx:
-            angles[name][k] = _parse_float(cells[column], path, row, name, required=False)
-        for name, column in ratio_idx:
-            ratios[name][k] = _parse_float(
-                cells[column], path, row, ratio_column(name), required=False
-            )
-        for name, column in extra_idx:
-            extra[name][k] = cells[column]
-
     recording = Recording(
         trial=trial,
         pattern=pattern,
-        t=t,
-        sensors=sensors,
-        angles=angles,
-        ratios=ratios,
-        extra=extra,
+        t=cells["t"] if "t" in index else np.zeros(n),
+        sensors=np.column_stack([cells[c] for c in SENSOR_COLUMNS]) if present_sensors else None,
+        angles={name: cells[name] for name in angle_names},
+        ratios={name: cells[ratio_column(name)] for name in ratio_names},
+        extra={name: cells[name] for name in extra_names},
         source=path,
     )
-    if i_t is None:
+    if "t" not in index:
         for tr in recording.trials():
             recording.t[tr.rows] = np.arange(len(tr.rows)) / 100.0
-    else:
-        _check_time(recording, path)
+    _check_time(recording, path)
     return recording
+
+
+def _stripped(values: np.ndarray) -> np.ndarray:
+    """Labels with surrounding spaces removed, stripping each distinct label once."""
+    cache: dict[str, str] = {}
+    out = np.empty(len(values), dtype=object)
+    for k, word in enumerate(values):
+        stripped = cache.get(word)
+        if stripped is None:
+            stripped = cache.setdefault(word, word.strip())
+        out[k] = stripped
+    return out
+
+
+def _constant(word: str, n: int) -> np.ndarray:
+    out = np.empty(n, dtype=object)
+    out[:] = word
+    return out
+
+
+def _limits_of(column: str) -> tuple[float, float, str]:
+    if column == "t":
+        return -TIME_LIMIT_S, TIME_LIMIT_S, "s (time since the start of the trial)"
+    if column in SENSOR_COLUMNS:
+        low, high = SENSOR_LIMITS
+        return low, high, "(DG5 counts: 0..1000, one full scale of slack either side)"
+    if column in JOINT_NAMES:
+        return -ANGLE_LIMIT_DEG, ANGLE_LIMIT_DEG, "deg"
+    return -RATIO_LIMIT, RATIO_LIMIT, "(a pattern ratio)"
+
+
+def _check_range(path: str, column: str, values: np.ndarray, *, rows: bool) -> None:
+    """Values of `column` must lie within LIMITS; NaN (a missing value) passes."""
+    low, high, unit = _limits_of(column)
+    with np.errstate(invalid="ignore"):
+        bad = (values < low) | (values > high)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        where = {"row": k + 2} if rows else {}
+        prefix = "" if rows else f"sample {k}: "
+        raise DataFormatError(
+            path,
+            f"{prefix}{values[k]:g} is outside {low:g}..{high:g} {unit}",
+            column=column,
+            **where,
+        )
 
 
 def _check_requirements(
@@ -318,6 +348,12 @@ def _read_npz(path: str) -> Recording:
     except (OSError, ValueError) as error:
         raise DataFormatError(path, f"not a readable .npz file ({error})") from None
     with archive:
+        # The archive's own record of each array's size, before anything is decompressed.
+        unpacked = sum(info.file_size for info in archive.zip.infolist())
+        if unpacked > MAX_FILE_BYTES:
+            raise DataFormatError(
+                path, f"holds {unpacked:,} bytes of arrays; the limit is {MAX_FILE_BYTES:,}"
+            )
         try:
             columns = {name: archive[name] for name in archive.files}
         except ValueError as error:  # object arrays would need pickle: refuse them
@@ -328,6 +364,8 @@ def _read_npz(path: str) -> Recording:
     n = next(iter(lengths.values()))
     if n == 0:
         raise DataFormatError(path, "no samples")
+    if n > MAX_ROWS:
+        raise DataFormatError(path, f"{n:,} samples; the limit is {MAX_ROWS:,}")
 
     def numeric(name: str, required: bool) -> np.ndarray:
         values = columns[name]
@@ -338,6 +376,7 @@ def _read_npz(path: str) -> Recording:
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise DataFormatError(path, f"sample {k}: not a finite number", column=name)
+        _check_range(path, name, values, rows=False)
         return values
 
     def text(name: str, default: str) -> np.ndarray:
@@ -384,6 +423,9 @@ def _write_npz(path: str | Path, recording: Recording) -> None:
 
 
 def _check_time(recording: Recording, path: str) -> None:
+    """Time never goes backwards within a trial; the trials' spans add up to MAX_SPAN_S."""
+    npz = path.endswith(".npz")
+    total = 0.0
     for tr in recording.trials():
         times = recording.t[tr.rows]
         steps = np.diff(times)
@@ -391,17 +433,21 @@ def _check_time(recording: Recording, path: str) -> None:
             bad = int(tr.rows[1:][steps < 0][0])
             raise DataFormatError(
                 path,
-                f"time goes backwards within trial '{tr.name}'",
-                row=bad + 2,
+                f"{f'sample {bad}: ' if npz else ''}time goes backwards within trial '{tr.name}'",
+                row=None if npz else bad + 2,
                 column="t",
             )
-
-
-def _format(value: float) -> str:
-    if math.isnan(value):
-        return ""
-    # repr is the shortest text that reads back to the same float: round trips bit for bit.
-    return repr(float(value))
+        total += float(times[-1] - times[0])
+        if total > MAX_SPAN_S:
+            last = int(tr.rows[-1])
+            raise DataFormatError(
+                path,
+                f"{f'sample {last}: ' if npz else ''}trial '{tr.name}' brings the recording's "
+                f"time span to {total:g} s; a file may span at most {MAX_SPAN_S:g} s (its "
+                "trials' spans added up; split the recording)",
+                row=None if npz else last + 2,
+                column="t",
+            )
 
 
 def write_recording(
@@ -414,10 +460,13 @@ def write_recording(
     """Write a recording as interchange CSV (or its .npz twin, by suffix), atomically.
 
     Column order: trial, pattern, t, sensors, angles (canonical order), ratios, extra.
-    `decimals` rounds floats for compact files; by default values round-trip exactly."""
+    By default every value round-trips exactly (the shortest text that reads back to the same
+    double). `decimals` rounds the angle and ratio columns (estimates: ESTIMATE_DECIMALS);
+    time and sensor values are always written as they are. The .npz twin is always exact."""
     if str(path).endswith(".npz"):
         _write_npz(path, recording)
         return
+
     header: list[str] = ["trial", "pattern", "t"]
     series: list[np.ndarray] = [recording.trial, recording.pattern, recording.t]
     if recording.sensors is not None:
@@ -432,23 +481,12 @@ def write_recording(
     for name, values in recording.extra.items():
         header.append(name)
         series.append(values)
+    rounded = set(recording.angle_names) | {ratio_column(p) for p in recording.ratios}
+    places = [decimals if name in rounded else None for name in header]
     if columns is not None:
         wanted = list(columns)
         keep = [header.index(c) for c in wanted if c in header]
         header = [header[i] for i in keep]
         series = [series[i] for i in keep]
-
-    def cell(value: object) -> str:
-        if isinstance(value, float | np.floating):
-            if decimals is None:
-                return _format(float(value))
-            if math.isnan(value):
-                return ""
-            return f"{float(value):.{decimals}f}"
-        return str(value)
-
-    with atomic_write(path) as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(header)
-        for k in range(len(recording)):
-            writer.writerow([cell(column[k]) for column in series])
+        places = [places[i] for i in keep]
+    write_csv_columns(path, header, series, decimals=places)
