@@ -35,6 +35,7 @@ __all__ = [
     "Trial",
     "normalised_time",
     "read_recording",
+    "validate_recording",
     "write_recording",
 ]
 
@@ -422,9 +423,35 @@ def _write_npz(path: str | Path, recording: Recording) -> None:
         np.savez_compressed(handle, **columns)
 
 
-def _check_time(recording: Recording, path: str) -> None:
+def validate_recording(recording: Recording, path: str, *, rows: bool = True) -> None:
+    """The checks read_recording makes, for a recording built in memory from another source
+    (importers): every value within LIMITS, time forward within each trial, the span bounded.
+    Errors name `path` and the row (the header being row 1) or, with rows=False, the sample."""
+    columns = {"t": recording.t, **recording.angles}
+    if recording.sensors is not None:
+        columns |= {c: recording.sensors[:, j] for j, c in enumerate(SENSOR_COLUMNS)}
+    columns |= {ratio_column(p): v for p, v in recording.ratios.items()}
+    for name, values in columns.items():
+        bad = (
+            np.isinf(values)
+            if name in JOINT_NAMES or name.startswith("r_")
+            else ~np.isfinite(values)
+        )
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise DataFormatError(
+                path,
+                f"{'' if rows else f'sample {k}: '}not a finite number",
+                row=k + 2 if rows else None,
+                column=name,
+            )
+        _check_range(path, name, values, rows=rows)
+    _check_time(recording, path, rows=rows)
+
+
+def _check_time(recording: Recording, path: str, *, rows: bool | None = None) -> None:
     """Time never goes backwards within a trial; the trials' spans add up to MAX_SPAN_S."""
-    npz = path.endswith(".npz")
+    npz = path.endswith(".npz") if rows is None else not rows
     total = 0.0
     for tr in recording.trials():
         times = recording.t[tr.rows]

@@ -132,16 +132,15 @@ def read_west_cells(source_dir: str | Path) -> tuple[np.ndarray, np.ndarray, tup
                 f"cell array, not {cells.dtype} {cells.shape}",
             )
     if angles.shape != times.shape:
-        raise DataFormatError(
-            paths[1], f"{times.shape} cells, but the angles have {angles.shape}"
-        )
+        raise DataFormatError(paths[1], f"{times.shape} cells, but the angles have {angles.shape}")
     for s, o in np.ndindex(angles.shape):
         where = f"cell ({s + 1}, {o + 1})"
         x = np.asarray(angles[s, o])
         t = np.asarray(times[s, o])
         if x.ndim != 2 or x.shape[1] != len(RAW_COLUMNS) or x.dtype.kind not in "fiu":
             raise DataFormatError(
-                paths[0], f"{where}: expected an n x {len(RAW_COLUMNS)} numeric array, got {x.shape}"
+                paths[0],
+                f"{where}: expected an n x {len(RAW_COLUMNS)} numeric array, got {x.shape}",
             )
         if t.size != len(x) or t.dtype.kind not in "fiu":
             raise DataFormatError(
@@ -181,7 +180,7 @@ def segment_recording(
         return None, "fewer than two time stamps"
     _, grid = _on_grid(t, x, s.rate_hz)
     flexion = -np.degrees(grid[:, _PIP]).mean(axis=1)
-    m = _moving_average(flexion, max(1, int(round(s.smooth_s * s.rate_hz))))
+    m = _moving_average(flexion, max(1, round(s.smooth_s * s.rate_hz)))
     p1, p99 = np.percentile(m, [1, 99])
     span = p99 - p1
     if span < s.min_range_deg:
@@ -198,7 +197,7 @@ def segment_recording(
     start = int(below[below < crossing][-1])
     while start > 0 and m[start - 1] < m[start]:
         start -= 1
-    width = int(round(s.settle_window_s * s.rate_hz))
+    width = round(s.settle_window_s * s.rate_hz)
     tolerance = max(s.settle_tolerance_deg, s.settle_tolerance_fraction * span)
     floor = m[start] + s.closure_fraction * span
     end = None
