@@ -20,7 +20,7 @@ from glovesim.data import (
     Recording,
     normalised_time,
     read_recording,
-    write_recording,
+    write_recording_blocks,
 )
 from glovesim.errors import CalibrationError, DataFormatError
 from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
@@ -378,6 +378,9 @@ def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
     )
 
 
+_ESTIMATE_BLOCK = 1 << 14  # rows estimated and written at a time by estimate_file
+
+
 def estimate_file(
     calibration: str | Path, input_csv: str | Path, output: str | Path
 ) -> EstimateReport:
@@ -387,8 +390,13 @@ def estimate_file(
     recording = read_recording(
         input_csv, require_sensors=True, columns=("trial", "pattern", "t", *SENSOR_COLUMNS)
     )
-    estimate = estimate_recording(estimator, recording)
-    write_recording(output, estimate, decimals=ESTIMATE_DECIMALS)
+    # Estimated and written a block of rows at a time: the angles of the whole file never
+    # exist at once (memory: the input's sensors plus one block).
+    blocks = (
+        estimate_recording(estimator, recording.select(slice(start, start + _ESTIMATE_BLOCK)))
+        for start in range(0, len(recording), _ESTIMATE_BLOCK)
+    )
+    write_recording_blocks(output, blocks, decimals=ESTIMATE_DECIMALS)
     sensors = recording.sensors
     assert sensors is not None
     low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high

@@ -11,7 +11,8 @@ sensor values (when present), the angle columns present, and any extra columns, 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import itertools
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.errors import DataFormatError
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS, ratio_column
-from glovesim.table_io import read_csv_columns, read_csv_header, write_csv_columns
+from glovesim.table_io import read_csv_columns, read_csv_header, write_csv_blocks
 
 __all__ = [
     "ANGLE_LIMIT_DEG",
@@ -37,6 +38,7 @@ __all__ = [
     "read_recording",
     "validate_recording",
     "write_recording",
+    "write_recording_blocks",
 ]
 
 # Bounds on one file, so that no input can make a command hang or eat the machine's memory.
@@ -490,10 +492,50 @@ def write_recording(
     By default every value round-trips exactly (the shortest text that reads back to the same
     double). `decimals` rounds the angle and ratio columns (estimates: ESTIMATE_DECIMALS);
     time and sensor values are always written as they are. The .npz twin is always exact."""
-    if str(path).endswith(".npz"):
-        _write_npz(path, recording)
-        return
+    write_recording_blocks(path, [recording], columns=columns, decimals=decimals)
 
+
+def write_recording_blocks(
+    path: str | Path,
+    blocks: Iterable[Recording],
+    *,
+    columns: Iterable[str] | None = None,
+    decimals: int | None = None,
+) -> None:
+    """write_recording for a recording that arrives in consecutive blocks of rows (all with
+    the same columns), so that only one block need exist at a time: `glovesim estimate`
+    estimates and writes a block at a time. A .npz file joins the blocks first."""
+    if str(path).endswith(".npz"):
+        _write_npz(path, Recording.concatenate(list(blocks)))
+        return
+    iterator = iter(blocks)
+    first = next(iterator, None)
+    if first is None:
+        raise ValueError("no blocks to write")
+    header, _ = _layout(first)
+    rounded = set(first.angle_names) | {ratio_column(p) for p in first.ratios}
+    keep = list(range(len(header)))
+    if columns is not None:
+        keep = [header.index(c) for c in columns if c in header]
+
+    def series() -> Iterator[list[np.ndarray]]:
+        for block in itertools.chain([first], iterator):
+            names, values = _layout(block)
+            if names != header:
+                raise ValueError(f"a block's columns differ from the first's: {names}")
+            yield [values[i] for i in keep]
+
+    write_csv_blocks(
+        path,
+        [header[i] for i in keep],
+        series(),
+        decimals=[decimals if header[i] in rounded else None for i in keep],
+    )
+
+
+def _layout(recording: Recording) -> tuple[list[str], list[np.ndarray]]:
+    """Column names and arrays in the interchange order: trial, pattern, t, sensors, angles
+    (canonical order), ratios, extra."""
     header: list[str] = ["trial", "pattern", "t"]
     series: list[np.ndarray] = [recording.trial, recording.pattern, recording.t]
     if recording.sensors is not None:
@@ -508,12 +550,4 @@ def write_recording(
     for name, values in recording.extra.items():
         header.append(name)
         series.append(values)
-    rounded = set(recording.angle_names) | {ratio_column(p) for p in recording.ratios}
-    places = [decimals if name in rounded else None for name in header]
-    if columns is not None:
-        wanted = list(columns)
-        keep = [header.index(c) for c in wanted if c in header]
-        header = [header[i] for i in keep]
-        series = [series[i] for i in keep]
-        places = [places[i] for i in keep]
-    write_csv_columns(path, header, series, decimals=places)
+    return header, series

@@ -18,7 +18,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Collection, Iterator, Sequence
+from collections.abc import Collection, Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -26,11 +26,11 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.errors import DataFormatError
 
-__all__ = ["read_csv_columns", "read_csv_header", "write_csv_columns"]
+__all__ = ["read_csv_columns", "read_csv_header", "write_csv_blocks"]
 
 # Blocks of this many bytes are parsed at a time: bounds the memory above the result.
 _BLOCK_BYTES = 1 << 21
-_WRITE_ROWS = 1 << 15  # rows formatted at a time when writing
+_WRITE_ROWS = 1 << 14  # rows formatted at a time when writing
 _STRUCTURAL = (",", '"', "\n", "\r")
 
 
@@ -309,52 +309,53 @@ def _shared_strings(words: list[str]) -> np.ndarray:
     return np.array([seen.setdefault(w, w) for w in words], dtype=object)
 
 
-def write_csv_columns(
+def write_csv_blocks(
     path: str | Path,
     header: Sequence[str],
-    series: Sequence[np.ndarray],
+    blocks: Iterable[Sequence[np.ndarray]],
     *,
     decimals: Sequence[int | None] | None = None,
 ) -> None:
-    """Write columns as CSV, atomically, in blocks of rows (memory: a block, not the file).
+    """Write columns as CSV, atomically: `blocks` yields the columns of successive row ranges
+    (one block: the whole file), formatted _WRITE_ROWS rows at a time, so memory holds a
+    block, never the file's text.
 
     Float arrays: the shortest text that reads back to the same double, after rounding to
     `decimals[i]` places where that is given; NaN is an empty cell. Any other array is text
-    (str() of each value), quoted only when a value needs it."""
+    (str() of each value), quoted only where a value needs it."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    places = list(decimals) if decimals is not None else [None] * len(series)
-    columns: list[np.ndarray] = []
-    needs_quotes = any(any(mark in name for mark in _STRUCTURAL) for name in header)
-    for values in series:
-        values = np.asarray(values)
-        if values.dtype.kind != "f":
-            # Labels repeat on every row: look at each distinct one once.
-            distinct = {str(word) for word in set(values.tolist())}
-            needs_quotes |= any(any(mark in w for mark in _STRUCTURAL) for w in distinct)
-        columns.append(values)
-    rows = len(columns[0]) if columns else 0
+    places = list(decimals) if decimals is not None else [None] * len(header)
     pool = _memory_pool()
-    names = [f"c{i}" for i in range(len(columns))]
-    options = pacsv.WriteOptions(
-        include_header=False, quoting_style="needed" if needs_quotes else "none"
-    )
+    names = [f"c{i}" for i in range(len(header))]
     with atomic_write(path, "w", newline="") as text_handle:
         csv.writer(text_handle, lineterminator="\n").writerow(header)
         text_handle.flush()
-        for start in range(0, rows, _WRITE_ROWS):
-            block = []
-            for values, place in zip(columns, places, strict=True):
-                part = values[start : start + _WRITE_ROWS]
-                if part.dtype.kind == "f":
-                    if place is not None:
-                        # + 0.0 turns the -0.0 of a tiny negative value into 0.0.
-                        part = np.round(part, place) + 0.0
-                    block.append(
-                        pa.array(part, type=pa.float64(), from_pandas=True, memory_pool=pool)
-                    )
-                else:
-                    block.append(pa.array(part.astype(str), type=pa.string(), memory_pool=pool))
-            table = pa.Table.from_arrays(block, names=names)
-            pacsv.write_csv(table, text_handle.buffer, write_options=options)
+        for series in blocks:
+            if len(series) != len(header):
+                raise ValueError(f"{len(series)} columns for a header of {len(header)}")
+            rows = len(series[0]) if len(series) else 0
+            for start in range(0, rows, _WRITE_ROWS):
+                arrays = []
+                needs_quotes = False
+                for values, place in zip(series, places, strict=True):
+                    part = np.asarray(values[start : start + _WRITE_ROWS])
+                    if part.dtype.kind == "f":
+                        if place is not None:
+                            # + 0.0 turns the -0.0 of a tiny negative value into 0.0.
+                            part = np.round(part, place) + 0.0
+                        arrays.append(
+                            pa.array(part, type=pa.float64(), from_pandas=True, memory_pool=pool)
+                        )
+                        continue
+                    words = part.astype(str)
+                    # Labels repeat on every row: look at each distinct one once.
+                    distinct = set(words.tolist())
+                    needs_quotes |= any(any(m in w for m in _STRUCTURAL) for w in distinct)
+                    arrays.append(pa.array(words, type=pa.string(), memory_pool=pool))
+                options = pacsv.WriteOptions(
+                    include_header=False, quoting_style="needed" if needs_quotes else "none"
+                )
+                table = pa.Table.from_arrays(arrays, names=names)
+                pacsv.write_csv(table, text_handle.buffer, write_options=options)
