@@ -216,9 +216,23 @@ def _line_blocks(path: str) -> Iterator[bytes | memoryview | None]:
                 carry = data
                 continue
             carry = data[cut:]
+            if _has_blank_line(data, cut):
+                yield None  # arrow would read a blank line as a row of empty cells
+                return
             yield memoryview(data)[:cut]
         if carry.strip():
             yield carry
+
+
+def _has_blank_line(data: bytes, cut: int) -> bool:
+    """Whether the whole lines data[:cut] include an empty one (a block starts at the start of
+    a line, so a leading newline is one). Lines of spaces need no check: arrow counts one cell
+    there and refuses the row."""
+    return (
+        data.startswith((b"\n", b"\r\n"))
+        or data.find(b"\n\n", 0, cut) >= 0
+        or data.find(b"\n\r\n", 0, cut) >= 0
+    )
 
 
 def _memory_pool():  # -> pyarrow.MemoryPool
