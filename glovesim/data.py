@@ -3,7 +3,8 @@
 Files whose name ends in .npz are the binary twin: the same columns, one array each, exact,
 loaded without pickle. The CSV parsing and formatting itself lives in glovesim/table_io.py;
 this module knows what the columns mean: which are numbers, which are required, the physical
-range of each (LIMITS) and the bounds on a file (MAX_FILE_BYTES, MAX_ROWS, MAX_SPAN_S).
+range of each (SENSOR_LIMITS, ANGLE_LIMIT_DEG, RATIO_LIMIT, TIME_LIMIT_S) and the bounds on a
+file (MAX_FILE_BYTES, MAX_ROWS, MAX_SPAN_S); docs/data-format.md lists them.
 
 A `Recording` holds one file's samples column-wise: trial and pattern labels, time, the five
 sensor values (when present), the angle columns present, and any extra columns, passed through.
@@ -207,7 +208,7 @@ def read_recording(
 
     Sensor cells must be finite numbers when the sensor columns exist; angle cells must be
     finite when present (an empty angle cell is missing and reads as NaN); every value must lie
-    in its physical range (LIMITS) and the file within MAX_FILE_BYTES, MAX_ROWS and
+    in its physical range (the *_LIMIT* constants) and the file within MAX_FILE_BYTES, MAX_ROWS and
     MAX_SPAN_S. A bad cell raises a DataFormatError naming file, row and column. A file
     without a `t` column gets the row index at 100 Hz within each trial; one without `trial`
     is a single trial."""
