@@ -173,8 +173,17 @@ class Recording:
 
 def _first_appearance(labels: np.ndarray) -> tuple[list, np.ndarray]:
     """The distinct labels in order of first appearance, and each row's index among them."""
-    if len(labels) == 0:
-        return [], np.zeros(0, dtype=np.intp)
+    if len(labels) > _ARROW_LABELS:
+        import pyarrow as pa
+
+        try:  # arrow's dictionary numbers labels in order of first appearance, in C++
+            encoded = pa.array(labels, type=pa.string()).dictionary_encode()
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            pass  # labels that are not all text: counted below
+        else:
+            if encoded.null_count == 0:
+                codes = encoded.indices.to_numpy().astype(np.intp)
+                return encoded.dictionary.to_pylist(), codes
     codes_of: dict[object, int] = {}
     codes = np.fromiter(
         (codes_of.setdefault(label, len(codes_of)) for label in labels),
@@ -182,6 +191,9 @@ def _first_appearance(labels: np.ndarray) -> tuple[list, np.ndarray]:
         count=len(labels),
     )
     return list(codes_of), codes
+
+
+_ARROW_LABELS = 50_000  # above this many rows, number the labels with pyarrow
 
 
 def normalised_time(t: np.ndarray) -> np.ndarray:
@@ -245,16 +257,22 @@ def read_recording(
     numeric = [*required, *angle_names, *ratio_columns]
 
     cells = read_csv_columns(
-        path, header, numeric=numeric, required=required, max_rows=MAX_ROWS, include=index
+        path,
+        header,
+        numeric=numeric,
+        required=required,
+        max_rows=MAX_ROWS,
+        include=index,
+        strip=("trial", "pattern"),
     )
     n = len(next(iter(cells.values())))
     for name in numeric:
         _check_range(path, name, cells[name], rows=True)
-    trial = _stripped(cells["trial"]) if "trial" in index else _constant("trial", n)
+    trial = cells["trial"] if "trial" in index else _constant("trial", n)
     empty = np.flatnonzero(trial == "")
     if len(empty):
         raise DataFormatError(path, "empty trial name", row=int(empty[0]) + 2, column="trial")
-    pattern = _stripped(cells["pattern"]) if "pattern" in index else _constant("", n)
+    pattern = cells["pattern"] if "pattern" in index else _constant("", n)
     if require_patterns:
         empty = np.flatnonzero(pattern == "")
         if len(empty):
@@ -276,18 +294,6 @@ def read_recording(
             recording.t[tr.rows] = np.arange(len(tr.rows)) / 100.0
     _check_time(recording, path)
     return recording
-
-
-def _stripped(values: np.ndarray) -> np.ndarray:
-    """Labels with surrounding spaces removed, stripping each distinct label once."""
-    cache: dict[str, str] = {}
-    out = np.empty(len(values), dtype=object)
-    for k, word in enumerate(values):
-        stripped = cache.get(word)
-        if stripped is None:
-            stripped = cache.setdefault(word, word.strip())
-        out[k] = stripped
-    return out
 
 
 def _constant(word: str, n: int) -> np.ndarray:

@@ -65,17 +65,19 @@ def read_csv_columns(
     required: Collection[str],
     max_rows: int,
     include: Collection[str] | None = None,
+    strip: Collection[str] = (),
 ) -> dict[str, np.ndarray]:
     """The columns of the file's body, by header name (all, or those in `include`).
 
     `numeric` columns parse as float64; a cell there must be a finite number, or empty (NaN)
-    unless the column is also `required`. Other columns are text. A DataFormatError names the
+    unless the column is also `required`. Other columns are text, with surrounding spaces
+    removed in the `strip` columns; equal texts are one object. A DataFormatError names the
     row (the header is row 1) and column of the first bad cell, or the first row past
     `max_rows` data rows."""
     wanted = [name for name in header if include is None or name in include]
-    columns = _read_fast(path, header, wanted, numeric, max_rows)
+    columns = _read_fast(path, header, wanted, numeric, max_rows, strip)
     if columns is None:
-        return _read_precise(path, header, wanted, numeric, required, max_rows)
+        return _read_precise(path, header, wanted, numeric, required, max_rows, strip)
     for name in wanted:
         if name not in numeric:
             continue
@@ -121,6 +123,7 @@ def _read_fast(
     wanted: Sequence[str],
     numeric: Collection[str],
     max_rows: int,
+    strip: Collection[str] = (),
 ) -> dict | None:
     """pyarrow's reader: (values, empty mask) per numeric column, text per other; None when it
     refuses the file (the precise path then says why, or reads it).
@@ -179,7 +182,10 @@ def _read_fast(
                         )
                         numbers[name].append(chunk.to_numpy(zero_copy_only=False), empty)
                     else:
-                        words = np.array(chunk.dictionary.to_pylist(), dtype=object)
+                        words = chunk.dictionary.to_pylist()
+                        if name in strip:
+                            words = [w.strip() for w in words]
+                        words = np.array(words, dtype=object)
                         texts[name].append(words[chunk.indices.to_numpy()])
             del table
     except pa.ArrowException:
@@ -277,6 +283,7 @@ def _read_precise(
     numeric: Collection[str],
     required: Collection[str],
     max_rows: int,
+    strip: Collection[str] = (),
 ) -> dict[str, np.ndarray]:
     """Cell by cell, streaming: the first bad cell raises with its row and column."""
     width = len(header)
@@ -305,7 +312,7 @@ def _read_precise(
         for i, values in numbers.items():
             values.append(_parse_float(cells[i], path, row, header[i], required=i in need))
         for i, words in texts.items():
-            words.append(cells[i])
+            words.append(cells[i].strip() if header[i] in strip else cells[i])
     if rows == 0:
         raise DataFormatError(path, "no data rows after the header")
     columns: dict[str, np.ndarray] = {}
@@ -343,9 +350,8 @@ def write_csv_blocks(
     places = list(decimals) if decimals is not None else [None] * len(header)
     pool = _memory_pool()
     names = [f"c{i}" for i in range(len(header))]
-    with atomic_write(path, "w", newline="") as text_handle:
-        csv.writer(text_handle, lineterminator="\n").writerow(header)
-        text_handle.flush()
+
+    def tables() -> Iterator[tuple]:  # (pyarrow table, write options) per _WRITE_ROWS rows
         for series in blocks:
             if len(series) != len(header):
                 raise ValueError(f"{len(series)} columns for a header of {len(header)}")
@@ -371,5 +377,10 @@ def write_csv_blocks(
                 options = pacsv.WriteOptions(
                     include_header=False, quoting_style="needed" if needs_quotes else "none"
                 )
-                table = pa.Table.from_arrays(arrays, names=names)
-                pacsv.write_csv(table, text_handle.buffer, write_options=options)
+                yield pa.Table.from_arrays(arrays, names=names), options
+
+    with atomic_write(path, "w", newline="") as text_handle:
+        csv.writer(text_handle, lineterminator="\n").writerow(header)
+        text_handle.flush()
+        for table, options in tables():
+            pacsv.write_csv(table, text_handle.buffer, write_options=options)
