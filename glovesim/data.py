@@ -173,17 +173,6 @@ class Recording:
 
 def _first_appearance(labels: np.ndarray) -> tuple[list, np.ndarray]:
     """The distinct labels in order of first appearance, and each row's index among them."""
-    if len(labels) > _ARROW_LABELS:
-        import pyarrow as pa
-
-        try:  # arrow's dictionary numbers labels in order of first appearance, in C++
-            encoded = pa.array(labels, type=pa.string()).dictionary_encode()
-        except (pa.ArrowInvalid, pa.ArrowTypeError):
-            pass  # labels that are not all text: counted below
-        else:
-            if encoded.null_count == 0:
-                codes = encoded.indices.to_numpy().astype(np.intp)
-                return encoded.dictionary.to_pylist(), codes
     codes_of: dict[object, int] = {}
     codes = np.fromiter(
         (codes_of.setdefault(label, len(codes_of)) for label in labels),
@@ -191,9 +180,6 @@ def _first_appearance(labels: np.ndarray) -> tuple[list, np.ndarray]:
         count=len(labels),
     )
     return list(codes_of), codes
-
-
-_ARROW_LABELS = 50_000  # above this many rows, number the labels with pyarrow
 
 
 def normalised_time(t: np.ndarray) -> np.ndarray:

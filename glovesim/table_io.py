@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+from array import array
 from collections.abc import Collection, Iterable, Iterator, Sequence
 from pathlib import Path
 
@@ -203,9 +204,9 @@ def _read_fast(
 
 def _line_blocks(path: str) -> Iterator[bytes | memoryview | None]:
     """The body of the file in blocks of whole lines (about _BLOCK_BYTES each); None when the
-    header is quoted or a line is longer than a block (the precise path deals with those)."""
+    header spans lines or a line is longer than a block (the precise path deals with those)."""
     with open(path, "rb") as handle:
-        if b'"' in handle.readline():
+        if handle.readline().count(b'"') % 2:  # the header goes on past a quoted line break
             yield None
             return
         carry = b""
@@ -285,11 +286,14 @@ def _read_precise(
     max_rows: int,
     strip: Collection[str] = (),
 ) -> dict[str, np.ndarray]:
-    """Cell by cell, streaming: the first bad cell raises with its row and column."""
+    """Cell by cell, streaming: the first bad cell raises with its row and column. Numbers
+    are kept as packed doubles and equal texts as one object, so memory stays near the data's
+    own size here too."""
     width = len(header)
     chosen = [(i, name) for i, name in enumerate(header) if name in wanted]
-    numbers: dict[int, list[float]] = {i: [] for i, name in chosen if name in numeric}
+    numbers: dict[int, array] = {i: array("d") for i, name in chosen if name in numeric}
     texts: dict[int, list[str]] = {i: [] for i, name in chosen if name not in numeric}
+    seen: dict[str, str] = {}
     need = {i for i, name in enumerate(header) if name in required}
     blank_since: int | None = None  # blank lines are allowed only at the end
     rows = 0
@@ -312,22 +316,17 @@ def _read_precise(
         for i, values in numbers.items():
             values.append(_parse_float(cells[i], path, row, header[i], required=i in need))
         for i, words in texts.items():
-            words.append(cells[i].strip() if header[i] in strip else cells[i])
+            word = cells[i].strip() if header[i] in strip else cells[i]
+            words.append(seen.setdefault(word, word))
     if rows == 0:
         raise DataFormatError(path, "no data rows after the header")
     columns: dict[str, np.ndarray] = {}
     for i, name in chosen:
         if i in numbers:
-            columns[name] = np.asarray(numbers[i], dtype=float)
+            columns[name] = np.frombuffer(numbers.pop(i), dtype=float).copy()
         else:
-            columns[name] = _shared_strings(texts[i])
+            columns[name] = np.array(texts.pop(i), dtype=object)
     return columns
-
-
-def _shared_strings(words: list[str]) -> np.ndarray:
-    """An object array in which equal strings are one object (labels repeat on every row)."""
-    seen: dict[str, str] = {}
-    return np.array([seen.setdefault(w, w) for w in words], dtype=object)
 
 
 def write_csv_blocks(

@@ -56,3 +56,12 @@ def test_header_errors(tmp_path):
     (tmp_path / "bin.csv").write_bytes(b"\xff\xfe\x00a,b\n")
     with pytest.raises(DataFormatError, match="not a readable CSV"):
         read_csv_header(str(tmp_path / "bin.csv"), max_bytes=100)
+
+
+def test_a_header_with_a_quoted_line_break(tmp_path):
+    path = tmp_path / "h.csv"
+    path.write_text('"a\nb",c\n1,2\n')
+    header = read_csv_header(str(path), max_bytes=100)
+    assert header == ["a\nb", "c"]
+    columns = read_csv_columns(str(path), header, numeric={"c"}, required={"c"}, max_rows=10)
+    assert columns["c"].tolist() == [2.0] and columns["a\nb"].tolist() == ["1"]
