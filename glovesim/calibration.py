@@ -378,7 +378,7 @@ def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
     )
 
 
-_ESTIMATE_BLOCK = 1 << 14  # rows estimated and written at a time by estimate_file
+_ESTIMATE_BLOCK = 1 << 13  # rows estimated and written at a time by estimate_file
 
 
 def estimate_file(

@@ -269,7 +269,7 @@ def read_recording(
         trial=trial,
         pattern=pattern,
         t=cells["t"] if "t" in index else np.zeros(n),
-        sensors=np.column_stack([cells[c] for c in SENSOR_COLUMNS]) if present_sensors else None,
+        sensors=_stacked(cells, SENSOR_COLUMNS) if present_sensors else None,
         angles={name: cells[name] for name in angle_names},
         ratios={name: cells[ratio_column(name)] for name in ratio_names},
         extra={name: cells[name] for name in extra_names},
@@ -280,6 +280,15 @@ def read_recording(
             recording.t[tr.rows] = np.arange(len(tr.rows)) / 100.0
     _check_time(recording, path)
     return recording
+
+
+def _stacked(cells: dict[str, np.ndarray], names: Sequence[str]) -> np.ndarray:
+    """The named columns side by side, each dropped from `cells` once copied: the peak holds
+    the matrix and one column, not the matrix and all of them."""
+    out = np.empty((len(cells[names[0]]), len(names)))
+    for j, name in enumerate(names):
+        out[:, j] = cells.pop(name)
+    return out
 
 
 def _constant(word: str, n: int) -> np.ndarray:

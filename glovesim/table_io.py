@@ -31,7 +31,7 @@ __all__ = ["read_csv_columns", "read_csv_header", "write_csv_blocks"]
 
 # Blocks of this many bytes are parsed at a time: bounds the memory above the result.
 _BLOCK_BYTES = 1 << 21
-_WRITE_ROWS = 1 << 14  # rows formatted at a time when writing
+_WRITE_ROWS = 1 << 13  # rows formatted at a time when writing
 _STRUCTURAL = (",", '"', "\n", "\r")
 
 
