@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from glovesim.atomic import atomic_write
 from glovesim.data import (
@@ -396,7 +397,11 @@ def estimate_file(
         estimate_recording(estimator, recording.select(slice(start, start + _ESTIMATE_BLOCK)))
         for start in range(0, len(recording), _ESTIMATE_BLOCK)
     )
-    write_recording_blocks(output, blocks, decimals=ESTIMATE_DECIMALS)
+    # One BLAS thread: the estimator's products are small (a block of 8192 frames), and
+    # OpenBLAS's worker threads spin: on a busy 2-core machine two threads took 2.5x the CPU
+    # time and wall time of one (benchmarks/io.py).
+    with threadpool_limits(limits=1, user_api="blas"):
+        write_recording_blocks(output, blocks, decimals=ESTIMATE_DECIMALS)
     sensors = recording.sensors
     assert sensors is not None
     low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high
