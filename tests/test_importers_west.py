@@ -83,6 +83,16 @@ def test_import_west_errors(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
 
 
+def test_import_west_bounds_a_recordings_span(tmp_path):
+    save_cells(tmp_path)
+    times = scipy.io.loadmat(tmp_path / "t_R2G_SUBJECTbyOBJECT_raw.mat")["t_R2G_SUBJECTbyOBJECT"]
+    times[0, 2] = times[0, 2].copy()
+    times[0, 2][-1] = 1e7  # one stamp far in the future: a 1e7 s recording at 100 Hz
+    scipy.io.savemat(tmp_path / "t_R2G_SUBJECTbyOBJECT_raw.mat", {"t_R2G_SUBJECTbyOBJECT": times})
+    with pytest.raises(DataFormatError, match=r"cell \(1, 3\), recording 2: spans .* at most"):
+        import_west(tmp_path, tmp_path / "o")
+
+
 def test_reproduces_the_published_csvs(tmp_path):
     shared = shared_dir()
     raw = None if shared is None else shared / "data" / "west" / "raw"

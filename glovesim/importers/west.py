@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from glovesim.data import Recording
+from glovesim.data import MAX_SPAN_S, Recording
 from glovesim.errors import DataFormatError
 from glovesim.joints import FINGERS, JOINT_NAMES
 
@@ -231,7 +231,7 @@ def west_recordings(
     """One Recording per subject, its trials cut as documented; also how many recordings the
     cells held and what was dropped."""
     s = settings or WestSegmentation()
-    angles, times, (x_path, _) = read_west_cells(source_dir)
+    angles, times, (x_path, t_path) = read_west_cells(source_dir)
     subjects = []
     count = 0
     dropped = []
@@ -243,6 +243,13 @@ def west_recordings(
             for r in range(len(cuts) - 1):
                 count += 1
                 name = f"s{subject + 1}_{pattern}_r{r + 1}_c1"
+                span = t[cuts[r + 1] - 1] - t[cuts[r]]
+                if span > MAX_SPAN_S:  # it is resampled to 100 Hz: bound the grid
+                    raise DataFormatError(
+                        t_path,
+                        f"cell ({subject + 1}, {o + 1}), recording {r + 1}: spans {span:g} s; "
+                        f"at most {MAX_SPAN_S:g} s are accepted",
+                    )
                 rows, why = segment_recording(t[cuts[r] : cuts[r + 1]], x[cuts[r] : cuts[r + 1]], s)
                 if rows is None:
                     dropped.append(f"{name} ({why})")
