@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
+    "ActionError",
     "CalibrationError",
     "DataFormatError",
     "GloveError",
@@ -62,6 +63,10 @@ class SimulationError(GlovesimError):
 
 class RenderError(SimulationError):
     """Offscreen rendering failed: no usable GL backend (MUJOCO_GL), or bad render arguments."""
+
+
+class ActionError(GlovesimError, ValueError):
+    """An action given to the gymnasium environment is malformed: wrong shape, NaN or inf."""
 
 
 class GloveError(GlovesimError):

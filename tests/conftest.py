@@ -82,3 +82,88 @@ def collect(reader: Any, seconds: float) -> list:
         if sample is not None:
             out.append(sample)
     return out
+
+
+# --- a virtual display for the viewer tests ------------------------------------------------------
+
+SKIN_RGB = (0.93, 0.76, 0.66)  # mjcf/hand.xml's "skin" material
+
+
+@pytest.fixture(scope="session")
+def xvfb_display():
+    """A private Xvfb server (the display number Xvfb picks itself, -displayfd), for tests of
+    the MuJoCo viewer; skipped where Xvfb is not installed (.ci/run installs it)."""
+    import os
+    import select
+    import shutil
+    import subprocess
+
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+    read_end, write_end = os.pipe()
+    server = subprocess.Popen(
+        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        pass_fds=(write_end,),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    os.close(write_end)
+    try:
+        ready, _, _ = select.select([read_end], [], [], 20.0)
+        number = os.read(read_end, 64).decode().strip() if ready else ""
+        if not number.isdigit():
+            pytest.skip("Xvfb did not start")
+        yield f":{number}"
+    finally:
+        os.close(read_end)
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+
+
+def screenshot(display: str) -> np.ndarray:
+    """The whole virtual screen as (H, W, 3) uint8 RGB, read with xwd (x11-apps)."""
+    import shutil
+    import struct
+    import subprocess
+
+    if shutil.which("xwd") is None:
+        pytest.skip("xwd is not installed (apt-get install x11-apps)")
+    dump = subprocess.run(
+        ["xwd", "-root", "-silent", "-display", display],
+        capture_output=True,
+        check=True,
+        timeout=30,
+    ).stdout
+    # XWD: a header of 25 big-endian 32-bit fields, the window name, the colour map, pixels.
+    header = struct.unpack(">25I", dump[:100])
+    header_size, width, height = header[0], header[4], header[5]
+    byte_order, bits_per_pixel, bytes_per_line, colours = (
+        header[7],
+        header[11],
+        header[12],
+        header[19],
+    )
+    size = bits_per_pixel // 8
+    start = header_size + 12 * colours
+    rows = np.frombuffer(dump[start : start + bytes_per_line * height], dtype=np.uint8)
+    pixels = rows.reshape(height, bytes_per_line)[:, : width * size].reshape(height, width, size)
+    # TrueColor 0xRRGGBB: least significant byte first (byte_order 0) is B, G, R.
+    return np.ascontiguousarray(pixels[..., [2, 1, 0]] if byte_order == 0 else pixels[..., -3:])
+
+
+def skin_pixels(image: np.ndarray) -> int:
+    """How many pixels have the hand's skin colour (its hue, lit brighter or darker)."""
+    rgb = image.astype(float)
+    red = np.maximum(rgb[..., 0], 1.0)
+    green_ratio = SKIN_RGB[1] / SKIN_RGB[0]
+    blue_ratio = SKIN_RGB[2] / SKIN_RGB[0]
+    skin = (
+        (rgb[..., 0] > 100)
+        & (np.abs(rgb[..., 1] / red - green_ratio) < 0.06)
+        & (np.abs(rgb[..., 2] / red - blue_ratio) < 0.07)
+    )
+    return int(skin.sum())

@@ -444,6 +444,10 @@ class Episode:
         self.hand_root_qpos = int(model.jnt_qposadr[model.body_jntadr[hand_root]])
         self.object = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
         self.hand_geom = _body_geoms(model, hand_root)
+        # The hand's bodies (the palm and its descendants), in model order: touch_forces' slots.
+        self.hand_bodies = np.unique(model.geom_bodyid[self.hand_geom])
+        self._touch_slot = np.full(model.nbody, -1, dtype=np.intp)
+        self._touch_slot[self.hand_bodies] = np.arange(len(self.hand_bodies))
         self.object_geom = (
             model.geom_bodyid == self.object if self.object >= 0 else np.zeros(model.ngeom, bool)
         )
@@ -565,14 +569,28 @@ class Episode:
     def _coming_phase(self) -> Phase:
         return self.phases[self._phase_index_at(self.time_s, self._phase_index)]
 
-    def scripted_targets(self) -> np.ndarray:
-        """The joint targets (degrees) the phase's script gives the coming tick: the glove frame
-        due plus its share of the squeeze; the held command in a live phase."""
+    def due_frame(self) -> int:
+        """The glove frame the coming tick's script follows (the last one's in a live phase)."""
         phase = self._coming_phase()
-        t = self.time_s
+        return self.frame_index if phase.frame is None else phase.frame(self, self.time_s)
+
+    def scripted_targets(
+        self, targets: np.ndarray | None = None, *, t: float | None = None
+    ) -> np.ndarray:
+        """The joint targets (degrees) the phases' script gives the coming tick (or a tick at
+        time t): the glove frame due plus the phase's share of the squeeze; the held command
+        in a live phase. targets: (N, 20) angles per glove frame to script from instead of the
+        setup's (another estimate of the same frames, the reference angles), computed exactly
+        as for the setup's own."""
+        if t is None:
+            t = self.time_s
+            phase = self._coming_phase()
+        else:
+            phase = self.phases[self._phase_index_at(t, 0)]
         if phase.frame is None:
             return self.command.copy()
-        base = self.targets[phase.frame(self, t)]
+        rows = self.targets if targets is None else targets
+        base = rows[phase.frame(self, t)]
         if phase.squeeze is None:
             return base.copy()
         return base + phase.squeeze(self, t) * self.squeeze
@@ -705,6 +723,20 @@ class Episode:
         if not self.data.ncon:
             return 0
         return int(self._pair_mask().sum())
+
+    def touch_forces(self) -> np.ndarray:
+        """The object's normal contact force on each hand body now (N, `hand_bodies` order)."""
+        forces = np.zeros(len(self.hand_bodies))
+        if not self.data.ncon:
+            return forces
+        wrench = np.zeros(6)
+        geoms = self.data.contact.geom
+        for index in np.flatnonzero(self._pair_mask()):
+            mujoco.mj_contactForce(self.model, self.data, int(index), wrench)
+            g1, g2 = geoms[index]
+            hand = g1 if self.hand_geom[g1] else g2
+            forces[self._touch_slot[self.model.geom_bodyid[hand]]] += abs(wrench[0])
+        return forces
 
     def object_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The object's centre in the world, and in the palm's frame."""
