@@ -1,20 +1,26 @@
 """Live teleoperation: glove frames -> calibrated estimator -> the MuJoCo hand's actuators.
 
-The loop is single-threaded on purpose: it waits on the serial port (select) only until the
-next physics step is due, so a frame's joint targets are written to `data.ctrl` within
-microseconds of its bytes arriving, and physics runs in real time between frames. When the
-glove drops out, the targets stay as they were (the hand holds its last pose) while the reader
-looks for the port; frames resume when it returns.
+The hand is the engine's (glovesim.sim.episode.Episode) in its live mode: the scene of
+glovesim.sim.runner.prepare_live (the hand alone, or a scenario's object where the file puts it
+and the hand at its approach pose; a "held" object stays held), one phase that never ends, the
+engine's per-tick checks (a MuJoCo warning or a NaN ends the session with its reason).
 
-The viewer (mujoco.viewer.launch_passive) is used only when a display exists: without one it
-ends the whole process, which no exception can catch, so DISPLAY / WAYLAND_DISPLAY is checked
-first and the loop runs headless otherwise.
+The loop is single-threaded on purpose: it waits on the serial port (select) only until the
+next control tick (10 ms) is due, so a frame's joint targets are written to `data.ctrl`
+(Episode.set_command) within microseconds of its bytes arriving, and the ticks run in real
+time between frames. When the glove drops out, the targets stay as they were (the hand holds
+its last pose) while the reader looks for the port; frames resume when it returns.
+
+The viewer (glovesim.sim.viewer) is used only when a display exists: without one
+mujoco.viewer ends the whole process, which no exception can catch, so the display is checked
+first and the loop runs headless otherwise. `record_video` keeps the states at 30 frames per
+second (at most MAX_VIDEO_S of them) and writes an MP4 or GIF of what the hand did at the end
+(glovesim.sim.render, written atomically), so a user without a display sees the hand.
 """
 
 from __future__ import annotations
 
 import gc
-import os
 import sys
 import time
 from collections import deque
@@ -26,15 +32,15 @@ from typing import Any
 import numpy as np
 
 from glovesim.errors import GlovesimError
+from glovesim.sim.viewer import display_available
 
-__all__ = ["TeleopSummary", "display_available", "run_teleop"]
+__all__ = ["MAX_VIDEO_S", "TeleopSummary", "display_available", "run_teleop"]
 
 STATUS_EVERY_S = 0.5
 AWAY_AFTER_S = 0.25  # no frame for this long: the status line says the pose is held
-
-
-def display_available() -> bool:
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+MAX_VIDEO_S = 600.0  # a recorded video keeps the first ten minutes of a session
+VIDEO_FPS = 30.0
+_CATCH_UP_TICKS = 10  # after a long pause, do not try to catch up all at once
 
 
 @dataclass
@@ -49,6 +55,8 @@ class TeleopSummary:
     final_ctrl: np.ndarray | None = None  # data.ctrl when the session ended
     final_qpos: np.ndarray | None = None
     reader: dict[str, Any] = field(default_factory=dict)
+    failure: str = ""  # why the engine stopped the session (unstable), "" if it did not
+    video: Path | None = None
 
     def latency_ms(self, q: float) -> float | None:
         if not self.latencies_s:
@@ -65,36 +73,21 @@ class TeleopSummary:
             f"dropped {r.get('dropped', 0)}, CRC errors {r.get('crc_errors', 0)}, "
             f"dropouts {self.dropouts}, reconnects {r.get('reconnects', 0)}, "
             f"clamped frames {self.clamped}; {'viewer' if self.viewer else 'headless'}"
+            + (f"; video {self.video}" if self.video else "")
+            + (f"; stopped: {self.failure}" if self.failure else "")
         )
 
 
-def _scene(scenario: str | Path | None) -> Any:
-    """The hand alone, or a scenario's scene: its object where the file puts it and the hand at
-    its pose (a "held" object stays held: the live session has no release phase)."""
-    from glovesim.sim.hand import NOMINAL_HAND_LENGTH_M, ObjectPlacement, build_scene
+def _check_video_path(path: str | Path) -> Path:
+    """Refuse a bad video name before the session, not after it."""
+    from glovesim.sim.render import VIDEO_SUFFIXES
 
-    if scenario is None:
-        return build_scene()
-    from glovesim.sim.runner import euler_quat
-    from glovesim.sim.scenario import load_scenario
-
-    loaded = load_scenario(scenario)
-    length_mm = loaded.hand.length_mm
-    hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
-    scale = hand_length_m / NOMINAL_HAND_LENGTH_M
-    object_pos = np.asarray(loaded.object.position, dtype=float)
-    placement = ObjectPlacement(
-        name=loaded.object.name,
-        pos=tuple(object_pos),
-        quat=tuple(euler_quat(loaded.object.euler)),
-        support=loaded.object.support,
-    )
-    return build_scene(
-        hand_length_m,
-        placement,
-        hand_pos=object_pos + scale * np.asarray(loaded.hand.offset),
-        hand_quat=euler_quat(loaded.hand.euler),
-    )
+    target = Path(path)
+    if target.suffix.lower() not in VIDEO_SUFFIXES:
+        raise GlovesimError(f"{target}: --record-video must name a .mp4 or .gif file")
+    if target.is_dir() or not target.parent.is_dir():
+        raise GlovesimError(f"{target}: not a file in an existing folder")
+    return target
 
 
 def run_teleop(
@@ -107,63 +100,69 @@ def run_teleop(
     settings: Any = None,
     status: Callable[[str], None] | None = None,
     on_ctrl: Callable[[Any, float], None] | None = None,
+    record_video: str | Path | None = None,
 ) -> TeleopSummary:
-    """Drive the hand from the glove until `duration` seconds, Ctrl-C or the viewer closing.
+    """Drive the hand from the glove until `duration` seconds, Ctrl-C, the viewer closing or
+    the simulation failing; with `record_video`, write a video of the session at the end.
 
     `on_ctrl(sample, t)` is called after each frame's targets are written (t: time.monotonic()),
     for tests and the latency benchmark."""
-    import mujoco
-
     from glovesim.calibration import load_calibration
     from glovesim.glove.serial_reader import GloveReader, ReaderSettings
-    from glovesim.sim.hand import HandActuators
+    from glovesim.joints import JOINT_NAMES
+    from glovesim.sim.episode import Episode
+    from glovesim.sim.runner import prepare_live, render_result
 
+    if duration is not None and not (np.isfinite(duration) and 0 < duration <= 86400):
+        raise GlovesimError(f"--duration must lie in (0, 86400] s, got {duration}")
+    video = None if record_video is None else _check_video_path(record_video)
     estimator = load_calibration(calibration)
-    model = _scene(scenario)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    names = [
-        n
-        for n in estimator.joint_names
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) >= 0
-    ]
-    if not names:
+    columns = [k for k, name in enumerate(estimator.joint_names) if name in JOINT_NAMES]
+    if not columns:
         raise GlovesimError(f"{calibration}: estimates no joint the hand has an actuator for")
-    columns = np.asarray([estimator.joint_names.index(n) for n in names], dtype=np.intp)
-    actuators = HandActuators(model, names)
+    rows = np.asarray([JOINT_NAMES.index(estimator.joint_names[k]) for k in columns], np.intp)
+    columns_ix = np.asarray(columns, dtype=np.intp)
+    episode = Episode(
+        prepare_live(scenario), live=True, log_fps=VIDEO_FPS if video is not None else None
+    )
     reader = GloveReader(port, settings or ReaderSettings(mode=5))
     if reader.settings.mode not in (1, 3, 5):
         raise GlovesimError(f"mode {reader.settings.mode} carries no finger values")
     summary = TeleopSummary(viewer=not headless and display_available())
     latencies: deque[float] = deque(maxlen=2000)
-    dt = float(model.opt.timestep)
+    tick_s = episode.tick_s
+    video_ticks = round(MAX_VIDEO_S / tick_s)
     reader.open()
     # Everything built so far lives as long as the session: keep it out of the collector's
     # way, so a full collection in the loop does not walk MuJoCo's and numpy's objects.
     gc.collect()
     gc.freeze()
     viewer = None
+    start = time.monotonic()
     try:
         if summary.viewer:
-            import mujoco.viewer
+            from glovesim.sim.viewer import open_viewer
 
-            viewer = mujoco.viewer.launch_passive(model, data)
+            viewer = open_viewer(episode.model, episode.data)
         start = time.monotonic()
         next_status = start + STATUS_EVERY_S
         next_sync = start
         last_frame = start
         away = False
-        while True:
+        skipped = 0  # ticks given up after pauses: real time moves on without them
+        while not episode.failure:
             now = time.monotonic()
             if duration is not None and now - start >= duration:
                 break
             if viewer is not None and not viewer.is_running():
                 break
-            due = start + (summary.sim_steps + 1) * dt
+            due = start + (episode.ticks + skipped + 1) * tick_s
             sample = reader.poll(min(max(0.0, due - now), 0.01))
             while sample is not None:
                 estimate = estimator.estimate_frame(sample.fingers)
-                actuators.apply_vector(data, estimate.angles[columns])
+                targets = episode.command.copy()
+                targets[rows] = estimate.angles[columns_ix]
+                episode.set_command(targets)
                 t_ctrl = time.monotonic()
                 latency = t_ctrl - sample.host_time
                 latencies.append(latency)
@@ -180,13 +179,15 @@ def run_teleop(
             if away != was_away:
                 next_status = now  # say at once that the pose is held, or live again
                 summary.dropouts += away
-            # physics in real time; after a long pause do not try to catch up all at once
-            behind = int((now - start) / dt) - summary.sim_steps
-            for _ in range(min(behind, 50)):
-                mujoco.mj_step(model, data)
-                summary.sim_steps += 1
-            if behind > 50:
-                summary.sim_steps += behind - 50
+            # the engine's ticks in real time
+            behind = int((now - start) / tick_s) - episode.ticks - skipped
+            for _ in range(min(behind, _CATCH_UP_TICKS)):
+                if not episode.tick():
+                    break
+                if episode.ticks == video_ticks:
+                    episode.stop_logging()
+            if behind > _CATCH_UP_TICKS:
+                skipped += behind - _CATCH_UP_TICKS
             if viewer is not None and now >= next_sync:
                 viewer.sync()
                 next_sync = now + 1.0 / 60.0
@@ -211,10 +212,16 @@ def run_teleop(
             viewer.close()
         reader.close()
         gc.unfreeze()
-        summary.final_ctrl = data.ctrl.copy()
-        summary.final_qpos = data.qpos.copy()
-        summary.seconds = time.monotonic() - start if "start" in locals() else 0.0
+        summary.final_ctrl = episode.data.ctrl.copy()
+        summary.final_qpos = episode.data.qpos.copy()
+        summary.sim_steps = episode.steps
+        summary.failure = episode.failure
+        summary.seconds = time.monotonic() - start
         summary.reader = reader.stats.as_dict()
+    if video is not None:
+        if episode.log() is None:
+            raise GlovesimError(f"{video}: the session ended before a frame was simulated")
+        summary.video = render_result(episode.result(), video)
     return summary
 
 

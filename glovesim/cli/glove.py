@@ -109,6 +109,12 @@ def _teleop_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="stop after S seconds (default: until Ctrl-C or the viewer closes)",
     )
+    parser.add_argument(
+        "--record-video",
+        metavar="VIDEO.mp4|VIDEO.gif",
+        help="write a video of what the hand did when the session ends (works headless; "
+        "the first 10 minutes)",
+    )
 
 
 def _teleop(args: argparse.Namespace) -> int:
@@ -122,9 +128,10 @@ def _teleop(args: argparse.Namespace) -> int:
         duration=args.duration,
         settings=reader_settings(args, args.mode),
         status=stderr_status,
+        record_video=args.record_video,
     )
     print(summary.line())
-    return 0
+    return 1 if summary.failure else 0
 
 
 COMMANDS: list[Command] = [
