@@ -13,8 +13,8 @@ real-time factor of a whole scenario with the estimator in the loop.
 2. Real-time factor (simulated s / wall s; baseline: real time, 1.0) of the scenario with the
    paper's estimator: (a) `glovesim run`'s path (run_scenario: estimates the glove trial, then
    the phases), with and without the one-off setup (synthetic calibration, model build);
-   (b) the gymnasium environment with the estimator streaming one frame per control step
-   (estimate_frame -> action), as live teleoperation would.
+   (b) the gymnasium environment driven by glovesim.envs.policies.GlovePolicy with the
+   estimator streaming one frame per step (estimate_frame -> action), as teleoperation would.
 """
 
 from __future__ import annotations
@@ -63,11 +63,13 @@ class OurHand:
 
     def __init__(self, scenario: str) -> None:
         from glovesim.envs.grasp import GraspEnv
+        from glovesim.envs.policies import ReferencePolicy
 
         env = GraspEnv(scenario, approach_jitter_m=0.0)
+        policy = ReferencePolicy(env)
         env.reset(seed=0)
         while env.phase_at(env.time_s) != "hold":
-            env.step(env.action_from_degrees(env.reference_angles(env.time_s)))
+            env.step(policy())
         self.model, self.data = env.model, env.data
         self.env = env
         self.state = self._save()
@@ -183,30 +185,19 @@ def bench_realtime(scenario_name: str, repeats: int) -> None:
         print(f"    same scenario from reference angles (no estimator): "
               f"{plain.sim_time_s / plain_s:6.1f}x real time")  # fmt: skip
 
-    # Streaming: one estimate_frame per control step, as a live glove would feed the hand.
+    # Streaming: one estimate_frame per control step, as a live glove would feed the hand:
+    # the package's glove-driven policy (glove frame -> estimator -> action).
     from glovesim.envs.grasp import GraspEnv
-    from glovesim.joints import JOINT_NAMES
-    from glovesim.sources import calibrate_for_source, glove_frames
+    from glovesim.envs.policies import GlovePolicy
 
-    frames = glove_frames(source, scenario.pattern)
-    fitted = calibrate_for_source(source, "paper", "synthetic", estimator.trials)
-    columns = [JOINT_NAMES.index(name) for name in fitted.joint_names]
     env = GraspEnv(scenario, approach_jitter_m=0.0)
-    env.reset(seed=0)
-    end = float(frames.t[-1])
-    # The env's reference beyond the trial's end is the last frame plus the squeeze ramp.
-    squeeze = env.reference_angles(1e9) - env.reference_angles(end)
+    policy = GlovePolicy(env, method="paper", calibration="synthetic", streaming=True)
+    obs, info = env.reset(seed=0)
+    policy(obs, info)  # calibrates once for the subject: setup, not streaming
     terminated = False
-    info: dict = {}
     start = time.perf_counter()
     while not terminated:
-        t = env.time_s
-        k = max(0, int(np.searchsorted(frames.t, t, side="right")) - 1)
-        angles = np.zeros(len(JOINT_NAMES))
-        angles[columns] = fitted.estimate_frame(frames.sensors[k]).angles
-        if t > end:
-            angles += min(1.0, (t - end) / max(scenario.phases.squeeze_s, 1e-9)) * squeeze
-        _, _, terminated, _, info = env.step(env.action_from_degrees(angles))
+        obs, _, terminated, _, info = env.step(policy(obs, info))
     wall = time.perf_counter() - start
     outcome = "success" if info.get("success") else f"FAILED: {info.get('reason')}"
     print(f"  environment, estimator streaming per {env.dt * 1000:.0f} ms step: {outcome}")

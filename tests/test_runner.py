@@ -1,5 +1,7 @@
-"""Running scenarios: driven by reference angles the shipped grasps hold their objects; an
-unstable simulation is a failure with its reason, never an exception."""
+"""Running scenarios (run_scenario on the episode engine, prepare_scenario, prepare_live): driven
+by reference angles the shipped grasps hold their objects; an unstable simulation is a failure
+with its reason, never an exception. The engine's own tests, and the pinned outcomes of every
+shipped scenario, are in test_episode.py."""
 
 from __future__ import annotations
 
@@ -13,7 +15,13 @@ import pytest
 
 from glovesim.cli import main
 from glovesim.paths import SCENARIOS_DIR
-from glovesim.sim.runner import format_table, run_path, run_scenario
+from glovesim.sim.runner import (
+    format_table,
+    prepare_live,
+    prepare_scenario,
+    run_path,
+    run_scenario,
+)
 from glovesim.sim.scenario import load_scenario
 
 GRASPS = ("power", "precision", "lateral", "extension", "tripod")
@@ -127,3 +135,32 @@ def test_cli_render_picture(tmp_path: Path) -> None:
     status = main(["run", str(SCENARIOS_DIR / "precision.toml"), "--render", str(picture)])
     assert status == 0
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_prepared_setup_is_reused_with_the_same_outcome() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "tripod.toml")
+    setup = prepare_scenario(scenario)
+    first = run_scenario(scenario, setup=setup, log_fps=None)
+    again = run_scenario(scenario, setup=setup, log_fps=None)
+    assert (first.lift_m, first.slip_mm, first.steps) == (again.lift_m, again.slip_mm, again.steps)
+    assert first.setup_s < first.wall_time_s
+
+
+def test_prepare_live_places_the_scenario_without_reading_a_glove() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "lateral.toml")
+    live = prepare_live(scenario)
+    assert live.frames.label == "live glove" and live.targets.shape == (1, 20)
+    assert np.all(live.targets == 0.0) and live.method is None
+    # The object and the wrist where `glovesim run` puts them, for a nominal hand.
+    placed = prepare_scenario(scenario)
+    scale = placed.hand_length_m / live.hand_length_m
+    offset = np.asarray(scenario.hand.offset)
+    np.testing.assert_allclose(
+        live.hand_pos - np.asarray(scenario.object.position), offset, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        placed.hand_pos - np.asarray(scenario.object.position), scale * offset, atol=1e-12
+    )
+    hand_alone = prepare_live(None)
+    assert hand_alone.scenario is None
+    assert mujoco.mj_name2id(hand_alone.model, mujoco.mjtObj.mjOBJ_BODY, "object") < 0

@@ -1,5 +1,6 @@
-"""Everything that needs MuJoCo: the hand (hand.py), scenario files (scenario.py), the runner
-(runner.py) and offscreen pictures (render.py).
+"""Everything that needs MuJoCo: the hand (hand.py), scenario files (scenario.py), the episode
+engine (episode.py), the runner (runner.py: setups and `glovesim run`), offscreen pictures
+(render.py) and the interactive viewer (viewer.py).
 
 Importing glovesim.sim imports MuJoCo; the estimator and the glove code never do."""
 

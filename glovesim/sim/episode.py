@@ -587,9 +587,11 @@ class Episode:
             phase = self._coming_phase()
         else:
             phase = self.phases[self._phase_index_at(t, 0)]
+        return self._script(phase, t, self.targets if targets is None else targets)
+
+    def _script(self, phase: Phase, t: float, rows: np.ndarray) -> np.ndarray:
         if phase.frame is None:
             return self.command.copy()
-        rows = self.targets if targets is None else targets
         base = rows[phase.frame(self, t)]
         if phase.squeeze is None:
             return base.copy()
@@ -643,7 +645,7 @@ class Episode:
         if phase.frame is not None:
             self.frame_index = phase.frame(self, t)
         if targets_deg is None:
-            command = self.scripted_targets()
+            command = self._script(phase, t, self.targets)
         else:
             command = np.asarray(targets_deg, dtype=float)
             if command.shape != (len(JOINT_NAMES),):

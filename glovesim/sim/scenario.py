@@ -139,7 +139,7 @@ class SuccessSection:
 @dataclass(frozen=True)
 class PhysicsSection:
     """timestep_s: the physics step of `glovesim run`, s; None keeps the model's own (2 ms,
-    mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.runner.CONTROL_DT)
+    mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.episode.CONTROL_DT)
     into whole steps. MuJoCo stiffens no contact beyond two steps (solref time constants below
     2 x timestep are raised to it), so a longer step makes contacts and welds softer."""
 
@@ -379,7 +379,7 @@ def _success(sec: _Section) -> SuccessSection:
     return result
 
 
-# The control period of the runner (glovesim.sim.runner.CONTROL_DT, the DG5's 100 Hz).
+# The engine's control period (glovesim.sim.episode.CONTROL_DT, the DG5's 100 Hz).
 _CONTROL_DT = 0.01
 
 
