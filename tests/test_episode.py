@@ -14,17 +14,10 @@ import pytest
 from glovesim.cli import main
 from glovesim.joints import JOINT_NAMES
 from glovesim.paths import SCENARIOS_DIR
-from glovesim.sim.episode import (
-    LIVE_PHASE,
-    PHASES,
-    Episode,
-    Phase,
-    grasp_phases,
-    judge,
-    live_phases,
-)
+from glovesim.sim.episode import Episode
+from glovesim.sim.phases import LIVE_PHASE, PHASES, Phase, grasp_phases, live_phases
 from glovesim.sim.runner import prepare_live, prepare_scenario, run_scenario
-from glovesim.sim.scenario import SuccessSection, load_scenario
+from glovesim.sim.scenario import load_scenario
 
 # `glovesim run` of every shipped scenario before the engine existed (the runner's own phase
 # loop, MuJoCo 4.0.1, this repository's physics): success, lift_m, slip_mm,
@@ -205,10 +198,3 @@ def test_an_unstable_model_is_a_failure(power_setup) -> None:
     assert not result.success
     assert "unstable" in result.reason or "NaN" in result.reason
     assert result.steps < 1000
-
-
-def test_judge_names_every_failed_criterion() -> None:
-    criteria = SuccessSection()
-    assert judge(criteria, contacts=3, lift_m=0.1, slip_mm=1.0, max_penetration_mm=0.5) == ""
-    reason = judge(criteria, contacts=0, lift_m=0.01, slip_mm=20.0, max_penetration_mm=3.0)
-    assert reason.count(";") == 3 and "not touching" in reason and "penetration" in reason

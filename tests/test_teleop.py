@@ -39,6 +39,20 @@ def source():
     return synthetic_source(RATE)[::5]  # a fast loop: the hand opens and closes within a test
 
 
+def _teleop_command(link, calibration, *extra: str) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "glovesim",
+        "teleop",
+        "--port",
+        str(link),
+        "--calibration",
+        str(calibration),
+        *extra,
+    ]
+
+
 def test_frames_drive_the_hand(calibration, source, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -95,19 +109,7 @@ def test_teleop_command_headless(calibration, tmp_path):
     emu = Emulator(synthetic_source(100.0), rate_hz=100.0, link=link)
     with emu.start():
         result = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "glovesim",
-                "teleop",
-                "--port",
-                str(link),
-                "--calibration",
-                str(calibration),
-                "--headless",
-                "--duration",
-                "1",
-            ],
+            _teleop_command(link, calibration, "--headless", "--duration", "1"),
             capture_output=True,
             text=True,
             timeout=120,
@@ -121,37 +123,13 @@ def test_teleop_command_bad_calibration(tmp_path):
     bad = tmp_path / "calib.json"
     bad.write_text("{not json")
     result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "glovesim",
-            "teleop",
-            "--port",
-            "/dev/nope",
-            "--calibration",
-            str(bad),
-            "--headless",
-        ],
+        _teleop_command("/dev/nope", bad, "--headless"),
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert str(bad) in result.stderr
-
-
-def _teleop_command(link, calibration, *extra: str) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "glovesim",
-        "teleop",
-        "--port",
-        str(link),
-        "--calibration",
-        str(calibration),
-        *extra,
-    ]
 
 
 def test_record_video_headless(calibration, tmp_path):

@@ -36,7 +36,7 @@ applied: it never reaches data.ctrl. A finite normalized action outside [-1, 1] 
 
 Reward: during lift and hold each step earns clip(rise / lift_m, 0, 1) * step / (lift_s +
 hold_s), at most 1 in all; the terminating step adds 1 if the grasp succeeded (the scenario's
-criteria, glovesim.sim.episode.judge). An unstable simulation (NaN, MuJoCo warning) terminates
+criteria, glovesim.sim.metrics.judge). An unstable simulation (NaN, MuJoCo warning) terminates
 the episode with reward 0 and info["failure"] (a failure while settling, at the first step).
 
 info: "is_success" (every step: the criteria judged on the state now; False before the lift),
@@ -77,7 +77,8 @@ from gymnasium import spaces
 from glovesim.errors import ActionError, RenderError, ScenarioError, SimulationError
 from glovesim.joints import JOINT_NAMES
 from glovesim.paths import SCENARIOS_DIR
-from glovesim.sim.episode import CONTROL_DT, PHASES, Episode
+from glovesim.sim.episode import CONTROL_DT, Episode
+from glovesim.sim.phases import PHASES
 from glovesim.sim.scenario import Scenario, SourceSection, load_scenario
 from glovesim.sources import GloveFrames, glove_frames
 

@@ -15,31 +15,10 @@ steps inside a tick run inside MuJoCo (mj_step with nstep). Each tick:
   5. the checks and the metrics: a new MuJoCo warning or a NaN ends the episode as a failure
      with its reason (never an exception); the deepest hand-object contact is kept.
 
-Phases are data (`Phase`: name, duration and the callables that script it), built by
-`grasp_phases` for a scenario and `live_phases` for teleoperation:
-
-  settle   the object rests on its support; the hand waits open at the approach pose, holding
-           the glove's first frame
-  close    the glove signal closes the hand: each frame's angles become the actuator targets at
-           the frame's time (zero-order hold between frames, as a live glove would); with a
-           [hand].approach the wrist starts that far short and arrives during its last
-           approach_s (a hand that reaches while it shapes the grasp)
-  squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
-           little past contact: a position servo pushes with kp x how far its target lies
-           inside the object, so targets at the surface hold nothing)
-  release  the support goes (a held object's weld is switched off); the fingers alone hold it
-  lift     the wrist rises lift_m (10 cm) in lift_s (1 s) along a minimum-jerk profile
-  hold     the hand keeps still for hold_s (2 s)
-  live     (teleoperation) never ends: the fingers hold the last command, the wrist and the
-           object stay where the scenario puts them (a "held" object stays held)
-
-To add a phase, give `grasp_phases` one more `Phase(name, duration_s, frame=..., squeeze=...,
-drive=..., enter=...)`; to add a metric, extend `Metrics` and `Episode._measure` (every tick)
-or `Episode.result` (the end); success is judged in `judge` alone.
-
-Metrics: success; lift of the object; its slip relative to the palm from the start of the lift
-to the end; the deepest hand-object contact (from contact dist); hand-object contacts at the
-end; simulated and wall time.
+The phases are data (glovesim.sim.phases: `grasp_phases` for a scenario, `live_phases` for
+teleoperation); what is measured and how success is judged is glovesim.sim.metrics (`Metrics`,
+`judge`). To add a phase, give the schedule one more `Phase`; to add a metric, extend `Metrics`
+and `Episode._measure` (every tick) or `Episode.result` (the end).
 """
 
 from __future__ import annotations
@@ -47,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -62,30 +41,15 @@ from glovesim.sim.hand import (
     HandActuators,
     hand_qpos,
 )
+from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
+from glovesim.sim.phases import Phase, grasp_phases, live_phases
 
 if TYPE_CHECKING:
-    from glovesim.sim.scenario import Scenario, SuccessSection
+    from glovesim.sim.scenario import Scenario
     from glovesim.sources import GloveFrames
 
-__all__ = [
-    "CONTROL_DT",
-    "LIVE_PHASE",
-    "LOG_FPS",
-    "PHASES",
-    "Episode",
-    "Metrics",
-    "Phase",
-    "RunLog",
-    "RunResult",
-    "ScenarioSetup",
-    "grasp_phases",
-    "judge",
-    "live_phases",
-    "minimum_jerk",
-]
+__all__ = ["CONTROL_DT", "LOG_FPS", "Episode", "ScenarioSetup"]
 
-PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold")
-LIVE_PHASE = "live"
 LOG_FPS = 30.0
 # Joint targets and the wrist are updated at 100 Hz, the DG5's rate.
 CONTROL_DT = 0.01
@@ -94,12 +58,6 @@ INITIAL_OVERLAP_M = 0.001
 # Phase boundaries are sums of durations: a tick this close to one belongs to the next phase.
 _PHASE_EPS = 1e-9
 _HAND_ROOT = "palm"
-
-
-def minimum_jerk(tau: float) -> float:
-    """The minimum-jerk profile from 0 to 1 over tau in [0, 1]: wrist reaches and lifts."""
-    tau = min(max(tau, 0.0), 1.0)
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 
 
 @dataclass
@@ -117,226 +75,6 @@ class ScenarioSetup:
     hand_length_m: float
     hand_pos: np.ndarray
     hand_quat: np.ndarray
-
-
-@dataclass
-class RunLog:
-    """States at a video frame rate, for pictures and videos (glovesim.sim.render).
-
-    qpos: (T, nq); reference_qpos: (T, nq) with the hand at the reference posture where the
-    source has one, else None; mocap_pos / mocap_quat: (T, nmocap, 3|4); phase: per frame."""
-
-    fps: float
-    time: np.ndarray
-    qpos: np.ndarray
-    mocap_pos: np.ndarray
-    mocap_quat: np.ndarray
-    reference_qpos: np.ndarray | None
-    phase: list[str]
-
-
-@dataclass
-class RunResult:
-    scenario: str
-    path: str | None
-    grasp: str
-    source: str
-    method: str | None
-    success: bool
-    reason: str
-    lift_m: float
-    slip_mm: float
-    max_penetration_mm: float
-    contacts: int
-    sim_time_s: float
-    wall_time_s: float
-    steps: int
-    setup_s: float = 0.0
-    timestep_s: float = 0.0
-    phase_times: dict[str, float] = field(default_factory=dict)
-    log: RunLog | None = None
-    model: mujoco.MjModel | None = None
-
-    @property
-    def realtime_factor(self) -> float:
-        """Simulated time over the whole wall time (setup included)."""
-        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
-
-    @property
-    def loop_realtime_factor(self) -> float:
-        """Simulated time over the wall time of the phases alone (setup excluded)."""
-        loop = self.wall_time_s - self.setup_s
-        return self.sim_time_s / loop if loop > 0 else math.inf
-
-    def to_dict(self) -> dict[str, Any]:
-        def num(value: float, digits: int) -> float | None:
-            return round(float(value), digits) if math.isfinite(value) else None
-
-        return {
-            "scenario": self.scenario,
-            "path": self.path,
-            "grasp": self.grasp,
-            "source": self.source,
-            "method": self.method,
-            "success": self.success,
-            "reason": self.reason,
-            "lift_m": num(self.lift_m, 4),
-            "slip_mm": num(self.slip_mm, 2),
-            "max_penetration_mm": num(self.max_penetration_mm, 3),
-            "contacts": self.contacts,
-            "sim_time_s": num(self.sim_time_s, 3),
-            "wall_time_s": num(self.wall_time_s, 3),
-            "realtime_factor": num(self.realtime_factor, 1),
-            "setup_s": num(self.setup_s, 3),
-            "loop_realtime_factor": num(self.loop_realtime_factor, 1),
-            "steps": self.steps,
-            "timestep_s": self.timestep_s,
-            "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
-        }
-
-
-# --- phases ------------------------------------------------------------------------------------
-
-FrameRule = Callable[["Episode", float], int]
-ShareRule = Callable[["Episode", float], float]
-DriveRule = Callable[["Episode", float], None]
-EnterRule = Callable[["Episode"], None]
-
-
-@dataclass(frozen=True)
-class Phase:
-    """One stretch of an episode. Every callable gets the episode and the tick's time t (s
-    since the episode began; `episode.phase_start(name)` gives where a phase began).
-
-    frame: which glove frame's targets the fingers follow (an index into setup.targets);
-        None: they hold the last command (live).
-    squeeze: the share (0..1) of the scenario's squeeze offsets added to those targets; None
-        adds none.
-    drive: what the phase does to the world each tick besides the fingers (the wrist's mocap
-        body, forces), before the physics steps.
-    enter: once, at the first tick of the phase (or when a tick passes it)."""
-
-    name: str
-    duration_s: float
-    frame: FrameRule | None = None
-    squeeze: ShareRule | None = None
-    drive: DriveRule | None = None
-    enter: EnterRule | None = None
-
-
-def _first_frame(episode: Episode, t: float) -> int:
-    return 0
-
-
-def _glove_frame(episode: Episode, t: float) -> int:
-    """The frame due at t (zero-order hold: the latest frame whose time has come)."""
-    tc = t - episode.phase_start("close")
-    due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
-    return max(due, 0)
-
-
-def _last_frame(episode: Episode, t: float) -> int:
-    return len(episode.frame_t) - 1
-
-
-def _squeeze_ramp(episode: Episode, t: float) -> float:
-    squeeze_s = episode.scenario_phases.squeeze_s
-    if squeeze_s > 0:
-        return (t - episode.phase_start("squeeze")) / squeeze_s
-    return 1.0
-
-
-def _squeezed(episode: Episode, t: float) -> float:
-    return 1.0
-
-
-def _reach(episode: Episode, t: float) -> None:
-    """The wrist travels in from [hand].approach short of the approach pose, arriving when the
-    squeeze begins."""
-    if not episode.reaching:
-        return
-    approach_s = episode.approach_s
-    reach_start = episode.phase_start("squeeze") - approach_s
-    tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
-    episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
-        1.0 - minimum_jerk(tau)
-    )
-
-
-def _at_approach_pose(episode: Episode, t: float) -> None:
-    if episode.reaching:
-        episode.data.mocap_pos[episode.mocap] = episode.mocap_start
-
-
-def _release_support(episode: Episode) -> None:
-    episode.release_support()
-
-
-def _start_lift(episode: Episode) -> None:
-    episode.metrics.mark_lift_start(episode.object_state())
-
-
-def _lift(episode: Episode, t: float) -> None:
-    """The wrist rises lift_m along a minimum-jerk profile (and stays up after it)."""
-    phases = episode.scenario_phases
-    rise = phases.lift_m * minimum_jerk((t - episode.phase_start("lift")) / phases.lift_s)
-    episode.data.mocap_pos[episode.mocap] = episode.mocap_start + np.array([0.0, 0.0, rise])
-
-
-def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
-    """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
-    timing = scenario.phases
-    return (
-        Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
-        Phase("close", close_s, frame=_glove_frame, drive=_reach),
-        Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, _at_approach_pose),
-        Phase("release", timing.release_s, _last_frame, _squeezed, enter=_release_support),
-        Phase("lift", timing.lift_s, _last_frame, _squeezed, _lift, _start_lift),
-        Phase("hold", timing.hold_s, _last_frame, _squeezed, _lift),
-    )
-
-
-def live_phases() -> tuple[Phase, ...]:
-    """Teleoperation: one phase that never ends, the fingers held at the last command."""
-    return (Phase(LIVE_PHASE, math.inf),)
-
-
-# --- metrics -----------------------------------------------------------------------------------
-
-
-@dataclass
-class Metrics:
-    """What an episode measures while it runs (Episode._measure, every tick)."""
-
-    max_penetration_m: float = 0.0
-    lift_start_pos: np.ndarray | None = None  # the object's centre when the lift began (world)
-    lift_start_rel: np.ndarray | None = None  # ... and in the palm's frame
-
-    def mark_lift_start(self, state: tuple[np.ndarray, np.ndarray]) -> None:
-        self.lift_start_pos, self.lift_start_rel = state
-
-
-def judge(
-    criteria: SuccessSection,
-    *,
-    contacts: int,
-    lift_m: float,
-    slip_mm: float,
-    max_penetration_mm: float,
-) -> str:
-    """Every failed criterion of a finished grasp, "; "-joined ("" when it succeeded)."""
-    problems = []
-    if contacts == 0:
-        problems.append("the object is not touching the hand")
-    if lift_m < criteria.min_lift_m:
-        problems.append(f"lifted {lift_m * 100:.1f} cm < {criteria.min_lift_m * 100:.1f} cm")
-    if slip_mm > criteria.max_slip_mm:
-        problems.append(f"slipped {slip_mm:.1f} mm > {criteria.max_slip_mm:.1f} mm")
-    if max_penetration_mm > criteria.max_penetration_mm:
-        problems.append(
-            f"penetration {max_penetration_mm:.2f} mm > {criteria.max_penetration_mm:.2f} mm"
-        )
-    return "; ".join(problems)
 
 
 def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:

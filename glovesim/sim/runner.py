@@ -19,16 +19,7 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import JOINT_NAMES
-from glovesim.sim.episode import (
-    CONTROL_DT,
-    LOG_FPS,
-    PHASES,
-    Episode,
-    RunLog,
-    RunResult,
-    ScenarioSetup,
-    minimum_jerk,
-)
+from glovesim.sim.episode import CONTROL_DT, LOG_FPS, Episode, ScenarioSetup
 from glovesim.sim.hand import (
     HOME_POS,
     HOME_QUAT,
@@ -36,6 +27,8 @@ from glovesim.sim.hand import (
     ObjectPlacement,
     build_scene,
 )
+from glovesim.sim.metrics import RunLog, RunResult
+from glovesim.sim.phases import PHASES, minimum_jerk
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
 

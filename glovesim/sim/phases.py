@@ -1,0 +1,155 @@
+"""The phases of an episode, as data: what each stretch of a grasp does, and for how long.
+
+A `Phase` names a stretch of an Episode (glovesim.sim.episode) and scripts it with callables:
+which glove frame the fingers follow, the share of the scenario's squeeze added to it, what it
+does to the world each tick (the wrist, the support, forces) and once when it begins.
+`grasp_phases` builds the scenario's grasp (PHASES), `live_phases` teleoperation's:
+
+  settle   the object rests on its support; the hand waits open at the approach pose, holding
+           the glove's first frame
+  close    the glove signal closes the hand: each frame's angles become the actuator targets at
+           the frame's time (zero-order hold between frames, as a live glove would); with a
+           [hand].approach the wrist starts that far short and arrives during its last
+           approach_s (a hand that reaches while it shapes the grasp)
+  squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
+           little past contact: a position servo pushes with kp x how far its target lies
+           inside the object, so targets at the surface hold nothing)
+  release  the support goes (a held object's weld is switched off); the fingers alone hold it
+  lift     the wrist rises lift_m (10 cm) in lift_s (1 s) along a minimum-jerk profile
+  hold     the hand keeps still for hold_s (2 s)
+  live     (teleoperation) never ends: the fingers hold the last command, the wrist and the
+           object stay where the scenario puts them (a "held" object stays held)
+
+A new phase is one more `Phase(name, duration_s, frame=..., squeeze=..., drive=..., enter=...)`
+in `grasp_phases` (or in the `phases` an Episode is given); its rules read and write the
+episode's state (episode.data, episode.mocap_start, episode.metrics, ...).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from glovesim.sim.episode import Episode
+    from glovesim.sim.scenario import Scenario
+
+__all__ = ["LIVE_PHASE", "PHASES", "Phase", "grasp_phases", "live_phases", "minimum_jerk"]
+
+PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold")
+LIVE_PHASE = "live"
+
+
+def minimum_jerk(tau: float) -> float:
+    """The minimum-jerk profile from 0 to 1 over tau in [0, 1]: wrist reaches and lifts."""
+    tau = min(max(tau, 0.0), 1.0)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+
+FrameRule = Callable[["Episode", float], int]
+ShareRule = Callable[["Episode", float], float]
+DriveRule = Callable[["Episode", float], None]
+EnterRule = Callable[["Episode"], None]
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One stretch of an episode. Every callable gets the episode and the tick's time t (s
+    since the episode began; `episode.phase_start(name)` gives where a phase began).
+
+    frame: which glove frame's targets the fingers follow (an index into setup.targets);
+        None: they hold the last command (live).
+    squeeze: the share (0..1) of the scenario's squeeze offsets added to those targets; None
+        adds none.
+    drive: what the phase does to the world each tick besides the fingers (the wrist's mocap
+        body, forces), before the physics steps.
+    enter: once, at the first tick of the phase (or when a tick passes it)."""
+
+    name: str
+    duration_s: float
+    frame: FrameRule | None = None
+    squeeze: ShareRule | None = None
+    drive: DriveRule | None = None
+    enter: EnterRule | None = None
+
+
+def _first_frame(episode: Episode, t: float) -> int:
+    return 0
+
+
+def _glove_frame(episode: Episode, t: float) -> int:
+    """The frame due at t (zero-order hold: the latest frame whose time has come)."""
+    tc = t - episode.phase_start("close")
+    due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
+    return max(due, 0)
+
+
+def _last_frame(episode: Episode, t: float) -> int:
+    return len(episode.frame_t) - 1
+
+
+def _squeeze_ramp(episode: Episode, t: float) -> float:
+    squeeze_s = episode.scenario_phases.squeeze_s
+    if squeeze_s > 0:
+        return (t - episode.phase_start("squeeze")) / squeeze_s
+    return 1.0
+
+
+def _squeezed(episode: Episode, t: float) -> float:
+    return 1.0
+
+
+def _reach(episode: Episode, t: float) -> None:
+    """The wrist travels in from [hand].approach short of the approach pose, arriving when the
+    squeeze begins."""
+    if not episode.reaching:
+        return
+    approach_s = episode.approach_s
+    reach_start = episode.phase_start("squeeze") - approach_s
+    tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
+    episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
+        1.0 - minimum_jerk(tau)
+    )
+
+
+def _at_approach_pose(episode: Episode, t: float) -> None:
+    if episode.reaching:
+        episode.data.mocap_pos[episode.mocap] = episode.mocap_start
+
+
+def _release_support(episode: Episode) -> None:
+    episode.release_support()
+
+
+def _start_lift(episode: Episode) -> None:
+    episode.metrics.mark_lift_start(episode.object_state())
+
+
+def _lift(episode: Episode, t: float) -> None:
+    """The wrist rises lift_m along a minimum-jerk profile (and stays up after it)."""
+    phases = episode.scenario_phases
+    rise = phases.lift_m * minimum_jerk((t - episode.phase_start("lift")) / phases.lift_s)
+    episode.data.mocap_pos[episode.mocap] = episode.mocap_start + np.array([0.0, 0.0, rise])
+
+
+def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
+    """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
+    timing = scenario.phases
+    held = {"frame": _last_frame, "squeeze": _squeezed}
+    return (
+        Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
+        Phase("close", close_s, frame=_glove_frame, drive=_reach),
+        Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, drive=_at_approach_pose),
+        Phase("release", timing.release_s, **held, enter=_release_support),
+        Phase("lift", timing.lift_s, **held, drive=_lift, enter=_start_lift),
+        Phase("hold", timing.hold_s, **held, drive=_lift),
+    )
+
+
+def live_phases() -> tuple[Phase, ...]:
+    """Teleoperation: one phase that never ends, the fingers held at the last command."""
+    return (Phase(LIVE_PHASE, math.inf),)

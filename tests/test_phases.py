@@ -1,0 +1,54 @@
+"""The phases of a grasp as data: the schedule follows the scenario's timings, the wrist path
+is minimum-jerk, and teleoperation's one phase never ends."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.phases import LIVE_PHASE, PHASES, grasp_phases, live_phases, minimum_jerk
+from glovesim.sim.scenario import load_scenario
+
+
+def test_the_grasp_schedule_follows_the_scenario() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "extension.toml")
+    phases = grasp_phases(scenario, close_s=1.25)
+    assert tuple(p.name for p in phases) == PHASES
+    durations = {p.name: p.duration_s for p in phases}
+    timing = scenario.phases
+    assert durations == {
+        "settle": timing.settle_s,
+        "close": 1.25,
+        "squeeze": timing.squeeze_s,
+        "release": timing.release_s,
+        "lift": timing.lift_s,
+        "hold": timing.hold_s,
+    }
+    by_name = {p.name: p for p in phases}
+    # The glove's frames drive the close; no squeeze before the squeeze phase, all of it after.
+    assert by_name["settle"].squeeze is None and by_name["close"].squeeze is None
+    assert all(by_name[n].squeeze is not None for n in ("squeeze", "release", "lift", "hold"))
+    # The support goes when the release begins, the lift is measured from its own start.
+    assert by_name["release"].enter is not None and by_name["lift"].enter is not None
+    assert all(p.frame is not None for p in phases)
+
+
+def test_minimum_jerk_goes_from_rest_to_rest() -> None:
+    assert minimum_jerk(0.0) == 0.0 and minimum_jerk(1.0) == 1.0
+    assert minimum_jerk(0.5) == pytest.approx(0.5)
+    assert minimum_jerk(-1.0) == 0.0 and minimum_jerk(2.0) == 1.0
+    h = 1e-6
+    for tau in (0.0, 1.0):  # zero velocity at both ends
+        slope = (minimum_jerk(tau + h) - minimum_jerk(tau - h)) / (2 * h)
+        assert abs(slope) < 1e-5
+    values = [minimum_jerk(k / 100) for k in range(101)]
+    assert all(b >= a for a, b in itertools.pairwise(values))
+
+
+def test_the_live_schedule_never_ends() -> None:
+    (phase,) = live_phases()
+    assert phase.name == LIVE_PHASE and math.isinf(phase.duration_s)
+    assert phase.frame is None and phase.drive is None and phase.enter is None
