@@ -74,9 +74,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from glovesim.errors import ActionError, RenderError, ScenarioError, SimulationError
+from glovesim.errors import ActionError, RenderError, SimulationError
 from glovesim.joints import JOINT_NAMES
-from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.episode import CONTROL_DT, Episode
 from glovesim.sim.phases import PHASES
 from glovesim.sim.scenario import Scenario, SourceSection, load_scenario
@@ -94,13 +93,7 @@ _DEFAULT_TICKS_PER_STEP = 2  # 20 ms, 50 Hz
 def _resolve_scenario(scenario: str | Path | Scenario) -> Scenario:
     if isinstance(scenario, Scenario):
         return scenario
-    text = str(scenario)
-    path = Path(text)
-    if not text.endswith(".toml") and path.parent == Path("."):
-        path = SCENARIOS_DIR / f"{text}.toml"
-        if not path.is_file():
-            raise ScenarioError(f"no scenario '{text}' in {SCENARIOS_DIR}")
-    return load_scenario(path)
+    return load_scenario(scenario)  # a file, or a packaged scenario by name ("paper/power")
 
 
 class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
