@@ -1,44 +1,107 @@
-"""Atomic file writes: a file appears whole under its name or not at all."""
+"""Atomic file writes: a file appears whole under its name or not at all.
+
+The rules of where an output may go (symlinks followed, devices and FIFOs written through,
+directories refused, a replaced file's mode kept) are glovesim.outputs'; this module writes.
+A temporary file beside the target takes the data and is renamed onto the target on success;
+on any failure, Ctrl-C, or SIGTERM/SIGHUP (the command line turns those into exceptions) the
+temporary file is removed and the old file is left as it was.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from glovesim.errors import OutputError
+from glovesim.outputs import OutputTarget, os_error_text, resolve_output
+
 __all__ = ["atomic_path", "atomic_write"]
+
+# Long enough to recognise, short enough that the temporary name stays legal when the
+# target's own name is near the file system's limit (255 bytes).
+_STEM_CHARS = 40
+_SUFFIX_CHARS = 16
+
+
+def _umask_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def _temporary(folder: Path, target: Path, shown: Path) -> Path:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(
+            dir=folder,
+            prefix=f".{target.stem[:_STEM_CHARS]}.",
+            suffix=target.suffix[:_SUFFIX_CHARS] + ".tmp",
+        )
+    except OSError as error:
+        raise OutputError(
+            f"{shown}: cannot write in {folder}: {os_error_text(error)}"
+        ) from None
+    os.close(fd)
+    return Path(tmp)
+
+
+def _give_mode(tmp: Path, target: OutputTarget) -> None:
+    """The replaced file's mode and owner, or (a new file) the mode open() would give."""
+    if target.mode is None:
+        os.chmod(tmp, _umask_mode())  # mkstemp creates 0600
+        return
+    if target.uid is not None and target.gid is not None:
+        info = os.stat(tmp)
+        if (info.st_uid, info.st_gid) != (target.uid, target.gid):
+            # Only root (or the owner, for the group) may: otherwise the file becomes ours.
+            with contextlib.suppress(OSError):
+                os.chown(tmp, target.uid, target.gid)
+    os.chmod(tmp, target.mode)
+
+
+def _copy_into(tmp: Path, target: Path, shown: Path) -> None:
+    """Write a finished temporary file through to a device or FIFO."""
+    try:
+        with open(tmp, "rb") as source, open(target, "wb") as sink:
+            shutil.copyfileobj(source, sink)
+    except OSError as error:
+        raise OutputError(f"{shown}: cannot write: {os_error_text(error)}") from None
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside `path`; on success it is renamed onto `path`.
+    """Yield a temporary path for the output `path`; on success it becomes `path`.
 
-    For writers that want a file name (image and video encoders) rather than a file object."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        dir=target.parent, prefix=f".{target.stem}.", suffix=target.suffix + ".tmp"
-    )
-    os.close(fd)
-    tmp_path = Path(tmp)
-    # mkstemp creates 0600; give the file the mode an ordinary open() would have.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)
+    For writers that want a file name (image and video encoders) rather than a file object.
+    The temporary name keeps the target's suffix before '.tmp'."""
+    shown = Path(path)
+    target = resolve_output(path)
+    special = target.kind == "special"
+    # A device's folder (/dev) takes no temporary files: use the system's temporary folder.
+    folder = Path(tempfile.gettempdir()) if special else target.path.parent
+    tmp = _temporary(folder, target.path, shown)
     try:
-        yield tmp_path
-        os.replace(tmp_path, target)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
+        _give_mode(tmp, target)
+        yield tmp
+        if special:
+            _copy_into(tmp, target.path, shown)
+        else:
+            try:
+                os.replace(tmp, target.path)
+            except OSError as error:
+                raise OutputError(f"{shown}: cannot write: {os_error_text(error)}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
 def atomic_write(path: str | Path, mode: str = "w", **open_kwargs: Any) -> Iterator[IO[Any]]:
-    """Open a temporary file beside `path` for writing; rename it onto `path` on success."""
+    """Open a temporary file for the output `path`; it becomes `path` on success."""
     if "b" not in mode:
         open_kwargs.setdefault("encoding", "utf-8")
         open_kwargs.setdefault("newline", "")

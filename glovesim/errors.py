@@ -13,6 +13,8 @@ __all__ = [
     "GlovePortError",
     "GloveTimeoutError",
     "GlovesimError",
+    "InputLimitError",
+    "OutputError",
     "RenderError",
     "ScenarioError",
     "SimulationError",
@@ -46,6 +48,15 @@ class DataFormatError(GlovesimError):
         if column is not None:
             where += f", column '{column}'"
         super().__init__(f"{where}: {message}")
+
+
+class OutputError(GlovesimError):
+    """An output cannot be written where it was asked for: it is an input, a directory, a
+    block device, a foreign file, or its folder refuses it (docs/files.md)."""
+
+
+class InputLimitError(GlovesimError):
+    """A number, count, time span or file size beyond what glovesim accepts (glovesim.limits)."""
 
 
 class CalibrationError(GlovesimError):

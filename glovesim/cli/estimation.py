@@ -210,7 +210,21 @@ def _calibrate_live(args: argparse.Namespace) -> int:
 
 
 COMMANDS: list[Command] = [
-    Command("calibrate", "fit an estimator to a calibration set", _calibrate_arguments, _calibrate),
-    Command("estimate", "estimate joint angles from sensor values", _estimate_arguments, _estimate),
+    Command(
+        "calibrate",
+        "fit an estimator to a calibration set",
+        _calibrate_arguments,
+        _calibrate,
+        inputs=("calibration_csv", "angles", "reference", "port"),
+        outputs=("output", "save_trials"),
+    ),
+    Command(
+        "estimate",
+        "estimate joint angles from sensor values",
+        _estimate_arguments,
+        _estimate,
+        inputs=("calibration", "input_csv"),
+        outputs=("output",),
+    ),
     Command("score", "joint-angle error table (the paper's Table I)", _score_arguments, _score),
 ]

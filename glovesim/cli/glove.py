@@ -133,12 +133,21 @@ COMMANDS: list[Command] = [
         "an emulated DG5 glove on a pseudo-terminal (with fault injection)",
         _emulate_arguments,
         _emulate,
+        inputs=("source",),
     ),
     Command(
         "record",
         "record a live glove to an interchange CSV, flushed frame by frame",
         _record_arguments,
         _record,
+        inputs=("port",),
+        outputs=("output",),
     ),
-    Command("teleop", "drive the MuJoCo hand live from the glove", _teleop_arguments, _teleop),
+    Command(
+        "teleop",
+        "drive the MuJoCo hand live from the glove",
+        _teleop_arguments,
+        _teleop,
+        inputs=("calibration", "scenario", "port"),
+    ),
 ]

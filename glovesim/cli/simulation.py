@@ -48,5 +48,7 @@ COMMANDS: list[Command] = [
         "run grasp scenarios headless: success, lift, slip, penetration",
         _run_arguments,
         _run,
+        inputs=("scenario",),
+        outputs=("render",),
     ),
 ]

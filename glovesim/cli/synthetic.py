@@ -216,17 +216,22 @@ COMMANDS: list[Command] = [
         "synthetic subjects wearing a synthetic DG5: calibration and test sets",
         _synth_arguments,
         _synth,
+        outputs=("output", "separate"),
     ),
     Command(
         "sense",
         "add the DG5 values a cheap glove would report to an angles-only recording",
         _sense_arguments,
         _sense,
+        inputs=("reference_csv",),
+        outputs=("output",),
     ),
     Command(
         "experiment",
         "the paper's experiment end to end: Table I for several estimators",
         _experiment_arguments,
         _experiment,
+        # -o is a folder: run_experiment checks the files it writes there against --reference.
+        inputs=("reference",),
     ),
 ]
