@@ -43,9 +43,7 @@ def _temporary(folder: Path, target: Path, shown: Path) -> Path:
             suffix=target.suffix[:_SUFFIX_CHARS] + ".tmp",
         )
     except OSError as error:
-        raise OutputError(
-            f"{shown}: cannot write in {folder}: {os_error_text(error)}"
-        ) from None
+        raise OutputError(f"{shown}: cannot write in {folder}: {os_error_text(error)}") from None
     os.close(fd)
     return Path(tmp)
 

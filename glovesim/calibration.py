@@ -16,10 +16,12 @@ import numpy as np
 
 from glovesim.atomic import atomic_write
 from glovesim.data import Recording, normalised_time, read_recording, write_recording
-from glovesim.errors import CalibrationError, DataFormatError
+from glovesim.errors import CalibrationError, DataFormatError, GlovesimError
 from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
 from glovesim.estimators.base import CLAMP_MODES
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS
+from glovesim.limits import ANGLE_LIMIT_DEG, MAX_CALIBRATION_BYTES
+from glovesim.outputs import os_error_text
 
 __all__ = [
     "ALIGNMENTS",
@@ -206,7 +208,12 @@ def load_calibration(path: str | Path) -> Estimator:
     path = str(path)
     try:
         with open(path, encoding="utf-8") as handle:
-            payload = json.load(handle, parse_constant=_reject_constant)
+            text = handle.read(MAX_CALIBRATION_BYTES + 1)
+        if len(text) > MAX_CALIBRATION_BYTES:
+            raise DataFormatError(
+                path, f"larger than {MAX_CALIBRATION_BYTES // 2**20} MB: not a calibration file"
+            )
+        payload = json.loads(text, parse_constant=_reject_constant)
     except FileNotFoundError:
         raise DataFormatError(path, "no such calibration file") from None
     except IsADirectoryError:
@@ -215,6 +222,10 @@ def load_calibration(path: str | Path) -> Estimator:
         raise DataFormatError(path, f"not a JSON calibration file ({error})") from None
     except ValueError as error:
         raise DataFormatError(path, f"invalid number in calibration: {error}") from None
+    except RecursionError:
+        raise DataFormatError(path, "nested too deeply: not a calibration file") from None
+    except OSError as error:
+        raise DataFormatError(path, f"cannot read: {os_error_text(error)}") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_NAME:
         raise DataFormatError(path, f'not a glovesim calibration (no "format": "{FORMAT_NAME}")')
     version = payload.get("version")
@@ -232,22 +243,33 @@ def load_calibration(path: str | Path) -> Estimator:
             settings = FitSettings(**{**settings.to_dict(), "dip_ratio": float(settings.dip_ratio)})
         field = "patterns"
         patterns = tuple(str(p) for p in payload["patterns"])
+        if not patterns:
+            raise ValueError("no patterns: a calibration needs at least one")
         field = "joint_names"
         joint_names = tuple(str(j) for j in payload["joint_names"])
         unknown = [j for j in joint_names if j not in JOINT_NAMES]
+        if not joint_names:
+            raise ValueError("no joints: a calibration estimates at least one")
         if unknown:
             raise ValueError(f"unknown joint(s) {', '.join(unknown)}")
         field = "sensor_range"
         sensor_range = SensorRange.from_dict(payload["sensor_range"])
-        if sensor_range.low.shape != (len(SENSOR_COLUMNS),):
-            raise ValueError("expected five sensor minima")
         field = "parameters"
-        estimator = estimator_class.from_parameters(
-            payload["parameters"], joint_names, patterns, sensor_range, settings
-        )
-    except CalibrationError as error:
-        raise DataFormatError(path, str(error), column=field) from None
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+        with np.errstate(all="ignore"):  # non-finite results are refused just below
+            estimator = estimator_class.from_parameters(
+                payload["parameters"], joint_names, patterns, sensor_range, settings
+            )
+    except GlovesimError as error:
+        raise DataFormatError(path, f"invalid field '{field}': {error}") from None
+    except (
+        KeyError,
+        TypeError,
+        ValueError,
+        IndexError,
+        AttributeError,
+        OverflowError,
+        RecursionError,
+    ) as error:
         detail = f"missing {error}" if isinstance(error, KeyError) else str(error)
         raise DataFormatError(path, f"invalid field '{field}': {detail}") from None
     _check_finite(estimator, path)
@@ -255,10 +277,16 @@ def load_calibration(path: str | Path) -> Estimator:
 
 
 def _check_finite(estimator: Estimator, path: str) -> None:
-    probe = np.vstack([estimator.sensor_range.low, estimator.sensor_range.high])
-    result = estimator.estimate(probe)
+    """Finite angles within a turn at the corners of the calibrated sensor range."""
+    low, high = estimator.sensor_range.low, estimator.sensor_range.high
+    with np.errstate(all="ignore"):
+        result = estimator.estimate(np.vstack([low, high]))
     if not np.all(np.isfinite(result.angles)):
         raise DataFormatError(path, "calibration produces non-finite angles")
+    if np.abs(result.angles).max(initial=0.0) > ANGLE_LIMIT_DEG:
+        raise DataFormatError(
+            path, f"calibration produces angles beyond +-{ANGLE_LIMIT_DEG:g} degrees"
+        )
 
 
 # --- what the commands call -----------------------------------------------------------------

@@ -36,6 +36,8 @@ from glovesim.calibration import estimate_recording, fit_estimator
 from glovesim.data import Recording, read_recording
 from glovesim.errors import GlovesimError
 from glovesim.estimators import ESTIMATORS, FitSettings
+from glovesim.limits import MAX_COHORT, MAX_TRIALS, check_count, check_seed
+from glovesim.outputs import check_outputs, os_error_text
 from glovesim.scoring import COLUMNS, PAPER_TABLE_I, score_recordings
 
 if TYPE_CHECKING:
@@ -49,6 +51,7 @@ __all__ = [
     "ExperimentError",
     "ExperimentResult",
     "reference_cohort",
+    "report_paths",
     "run_cohort",
     "run_experiment",
     "synthetic_cohort",
@@ -227,6 +230,8 @@ def synthetic_cohort(
         raise ExperimentError(f"--subjects must be at least 1, not {subjects}")
     if trials < 1:
         raise ExperimentError(f"--trials must be at least 1, not {trials}")
+    check_count(subjects, "--subjects", high=MAX_COHORT)
+    check_count(trials, "--trials", high=MAX_TRIALS)
     calibration = tuple(calibration_patterns or REPRESENTATIVE_PATTERNS)
     test = tuple(test_patterns or ADL_GRASPS)
     people = make_subjects(subjects, seed)
@@ -579,18 +584,27 @@ def plot_heatmap(result: ExperimentResult, path: str | Path) -> None:
     plt.close(fig)
 
 
-def write_report(result: ExperimentResult, outdir: str | Path) -> dict[str, Path]:
-    """table.md, table.csv, heatmap.png and summary.json in `outdir`, each written atomically."""
+def report_paths(outdir: str | Path) -> dict[str, Path]:
+    """The files of a report in `outdir`: table.md, table.csv, heatmap.png, summary.json."""
     outdir = Path(outdir)
-    if outdir.exists() and not outdir.is_dir():
-        raise ExperimentError(f"{outdir}: exists and is not a directory")
-    outdir.mkdir(parents=True, exist_ok=True)
-    paths = {
+    return {
         "markdown": outdir / "table.md",
         "csv": outdir / "table.csv",
         "heatmap": outdir / "heatmap.png",
         "summary": outdir / "summary.json",
     }
+
+
+def write_report(result: ExperimentResult, outdir: str | Path) -> dict[str, Path]:
+    """table.md, table.csv, heatmap.png and summary.json in `outdir`, each written atomically."""
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise ExperimentError(f"{outdir}: exists and is not a directory")
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ExperimentError(f"{outdir}: cannot make the folder: {os_error_text(error)}") from None
+    paths = report_paths(outdir)
     # Render everything before writing anything, so a failure leaves no half report behind.
     markdown, table_csv = format_markdown(result), format_csv(result)
     summary = json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n"
@@ -647,6 +661,10 @@ def run_experiment(
         )
     if reference and not calibrate_on:
         raise ExperimentError("--reference needs --calibrate-on PATTERN,...")
+    if Path(outdir).exists() and not Path(outdir).is_dir():
+        raise ExperimentError(f"{outdir}: exists and is not a directory")
+    check_outputs(report_paths(outdir).values(), reference or ())
+    check_seed(seed)
     count = len(reference) if reference else subjects
     if protocol == "both" and count == 1:
         # One subject has no others to pool: "both" means every protocol that applies.

@@ -55,17 +55,15 @@ class GloveFrames:
 
 
 def subject_for(name: str, seed: int):
-    """ "average" or "sNN": subject NN of make_subjects(NN, seed) (a subject does not depend on
-    how many others are drawn)."""
-    from glovesim.subjects import average_subject, make_subjects
+    """ "average" or "sNN": subject NN of make_subjects(NN, seed), drawn on its own (a subject
+    does not depend on how many others are drawn, so none of them is built)."""
+    from glovesim.subjects import average_subject, make_subject
 
     if name == "average":
         return average_subject()
-    try:
-        index = int(name[1:])
-    except ValueError:
-        raise ScenarioError(f"subject '{name}' is neither 'average' nor sNN") from None
-    return make_subjects(index, seed)[index - 1]
+    if not (name[:1] == "s" and name[1:].isdigit()):
+        raise ScenarioError(f"subject '{name}' is neither 'average' nor sNN")
+    return make_subject(int(name[1:]), seed)
 
 
 def _synthetic_trial(subject, pattern: str, seed: int, rate_hz: float) -> Recording:

@@ -39,6 +39,7 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
+from glovesim.limits import MAX_SUBJECT_NUMBER, MAX_SUBJECTS, check_count, check_seed
 
 __all__ = [
     "ADL_GRASPS",
@@ -56,6 +57,7 @@ __all__ = [
     "UnknownPatternError",
     "average_subject",
     "final_posture",
+    "make_subject",
     "make_subjects",
     "pattern_key",
 ]
@@ -428,14 +430,23 @@ def _subject_seed(seed: int, index: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(entropy=seed, spawn_key=(index,))
 
 
+def make_subject(number: int, seed: int) -> Subject:
+    """Subject `number` (from 1, named s01, s02, ...) of the population drawn with `seed`.
+
+    Each subject has its own random stream (seed, number - 1): building s999 draws one
+    subject, not the 998 before it, and it is the subject make_subjects(n >= 999) holds."""
+    check_seed(seed)
+    check_count(number, "subject number", low=1, high=MAX_SUBJECT_NUMBER)
+    rng = np.random.default_rng(_subject_seed(seed, number - 1))
+    return Subject.sample(rng, f"s{number:02d}")
+
+
 def make_subjects(n: int, seed: int) -> list[Subject]:
     """`n` subjects named s01, s02, ...; subject k is the same whatever `n` is."""
     if n < 1:
         raise SubjectError(f"need at least one subject, got {n}")
-    return [
-        Subject.sample(np.random.default_rng(_subject_seed(seed, k)), f"s{k + 1:02d}")
-        for k in range(n)
-    ]
+    check_count(n, "--subjects", high=MAX_SUBJECTS)
+    return [make_subject(k, seed) for k in range(1, n + 1)]
 
 
 def average_subject() -> Subject:

@@ -24,6 +24,16 @@ from glovesim.data import Recording, read_recording, write_recording
 from glovesim.errors import DataFormatError, GlovesimError
 from glovesim.glove.sensor_model import DG5SensorModel, GloveUnit, SensorModelParams
 from glovesim.joints import FINGERS, JOINT_NAMES, SENSOR_COLUMNS, flexion_joints
+from glovesim.limits import (
+    MAX_RATE_HZ,
+    MAX_TRIAL_SPAN_S,
+    MAX_TRIALS,
+    check_count,
+    check_number,
+    check_samples,
+    check_seed,
+)
+from glovesim.outputs import check_outputs
 from glovesim.subjects import (
     ADL_GRASPS,
     ALL_PATTERNS,
@@ -131,7 +141,14 @@ def _trial_streams(
     return np.random.default_rng(motion_seq), sensor_seq
 
 
-def _check(subjects: Sequence[Subject], patterns: Sequence[str], trials: int, rate: float):
+# The longest synthetic trial (slowest subject, longest rest and hold) lasts under 5 s: the
+# bound used to refuse, before any work, a request too large to hold (glovesim.limits).
+_LONGEST_TRIAL_S = 5.0
+
+
+def _check(
+    subjects: Sequence[Subject], patterns: Sequence[str], trials: int, rate: float, seed: int
+):
     if not subjects:
         raise SynthesisError("need at least one subject")
     names = [s.name for s in subjects]
@@ -144,8 +161,16 @@ def _check(subjects: Sequence[Subject], patterns: Sequence[str], trials: int, ra
         raise SynthesisError(f"unknown pattern(s): {', '.join(unknown)}")
     if trials < 1:
         raise SynthesisError(f"need at least one trial per pattern, got {trials}")
+    check_count(trials, "--trials", high=MAX_TRIALS)
     if not (rate > 0 and np.isfinite(rate)):
         raise SynthesisError(f"rate must be a positive number of Hz, got {rate}")
+    check_number(rate, "--rate", low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    check_seed(seed)
+    check_samples(
+        len(subjects) * len(patterns) * trials * _LONGEST_TRIAL_S * rate,
+        "the synthetic recording",
+        "ask for fewer subjects, patterns or trials, or a lower --rate",
+    )
 
 
 # Written precision of generated values: far below any glove's resolution, and it halves the
@@ -183,7 +208,7 @@ def synthesize(
 
     Rows are the glove's samples (rate_hz with the model's clock jitter); the angles are the
     true angles at those instants. Trials are named "<subject>_<pattern>_<k>"."""
-    _check(subjects, patterns, trials, rate_hz)
+    _check(subjects, patterns, trials, rate_hz, seed)
     params = replace(sensor_params or SensorModelParams(), rate_hz=float(rate_hz))
     parts = []
     for subject in subjects:
@@ -220,7 +245,7 @@ def synthesize_separate(
     The two sessions are different performances (own timing, own posture jitter); trial k of
     a pattern in one pairs with trial k in the other, by normalised time. The reference glove
     samples at exactly rate_hz."""
-    _check(subjects, patterns, trials, rate_hz)
+    _check(subjects, patterns, trials, rate_hz, seed)
     params = replace(sensor_params or SensorModelParams(), rate_hz=float(rate_hz))
     sensor_parts = []
     angle_parts = []
@@ -254,6 +279,7 @@ def sense_recording(
     interpolated there (extra columns cannot follow and are dropped); without, the glove
     samples at the file's own times and every column is kept."""
     params = sensor_params or SensorModelParams()
+    check_seed(seed)
     missing = [j2 for j2 in _SENSED if j2 not in recording.angles]
     if missing:
         raise DataFormatError(
@@ -265,9 +291,12 @@ def sense_recording(
     glove = GloveUnit.draw(
         params, np.random.default_rng(np.random.SeedSequence((seed, _GLOVE_KEY)))
     )
+    trials = recording.trials()
+    if resample:
+        _check_spans(recording, trials, params.rate_hz)
     parts = []
     kept_rows = []
-    for index, trial in enumerate(recording.trials()):
+    for index, trial in enumerate(trials):
         rows = trial.rows
         t = recording.t[rows]
         angles = {j: v[rows] for j, v in recording.angles.items()}
@@ -302,6 +331,26 @@ def sense_recording(
         order = np.concatenate(kept_rows)
         out.extra = {k: v[order] for k, v in recording.extra.items()}
     return out
+
+
+def _check_spans(recording: Recording, trials: Sequence, rate_hz: float) -> None:
+    """Resampling at the glove's rate costs span x rate samples per trial: bound the spans
+    (one stray t = 1e5 would otherwise make ten million samples) and their total."""
+    total = 0.0
+    for trial in trials:
+        t = recording.t[trial.rows]
+        span = float(t[-1] - t[0]) if len(t) else 0.0
+        if span > MAX_TRIAL_SPAN_S:
+            last = int(trial.rows[int(np.argmax(t))]) + 2
+            raise DataFormatError(
+                recording.source,
+                f"trial '{trial.name}' spans {span:.6g} s, more than the {MAX_TRIAL_SPAN_S:g} s "
+                "a trial may (a time stamp in the wrong unit?)",
+                row=last,
+                column="t",
+            )
+        total += span * rate_hz + 1
+    check_samples(total, "the sensed recording", "split it into shorter trials")
 
 
 @dataclass(frozen=True)
@@ -345,8 +394,7 @@ def synth_files(
     people = [average_subject()] if average else make_subjects(subjects, seed)
     params = sensor_params or SensorModelParams()
     if separate is not None:
-        if Path(separate).resolve() == Path(output).resolve():
-            raise SynthesisError("--separate must name a different file from -o")
+        check_outputs([output, separate])
         sensed, reference = synthesize_separate(people, names, trials, seed, params, rate_hz)
         write_recording(output, sensed)
         write_recording(separate, reference)

@@ -15,6 +15,7 @@ import numpy as np
 
 from glovesim.data import Recording
 from glovesim.joints import SENSOR_COLUMNS
+from glovesim.limits import MAX_POINTS, SENSOR_WIRE_RANGE, check_count, check_number
 
 __all__ = ["CLAMP_MODES", "Estimate", "Estimator", "FitSettings", "SensorRange"]
 
@@ -45,6 +46,12 @@ class FitSettings:
     clamp: str = "global"
 
     def __post_init__(self) -> None:
+        check_count(self.points, "--points", low=2, high=MAX_POINTS)
+        if self.dip_ratio != "fit":
+            check_number(self.dip_ratio, "--dip-ratio", low=0.0, high=2.0)
+        check_number(self.ridge, "--ridge", low=0.0, high=1e12)
+        check_number(self.pinv_rtol, "pinv_rtol", low=0.0, high=1.0)
+        check_number(self.clamp_margin, "clamp_margin", low=0.0, high=10.0)
         if self.clamp not in CLAMP_MODES:
             raise ValueError(f"clamp must be one of {', '.join(CLAMP_MODES)}, not {self.clamp!r}")
 
@@ -93,11 +100,20 @@ class SensorRange:
 
     @classmethod
     def from_dict(cls, payload: dict[str, Any]) -> SensorRange:
-        return cls(
-            low=np.asarray(payload["min"], dtype=float),
-            high=np.asarray(payload["max"], dtype=float),
-            margin=float(payload["margin"]),
-        )
+        """From a calibration file: five minima and maxima a glove can send, low <= high."""
+        low = np.asarray(payload["min"], dtype=float)
+        high = np.asarray(payload["max"], dtype=float)
+        if low.shape != (len(SENSOR_COLUMNS),) or high.shape != low.shape:
+            raise ValueError(f"expected {len(SENSOR_COLUMNS)} sensor minima and maxima")
+        lowest, highest = SENSOR_WIRE_RANGE
+        with np.errstate(invalid="ignore"):
+            valid = (lowest <= low) & (low <= high) & (high <= highest)
+        if not valid.all():
+            raise ValueError(
+                f"minima and maxima must be finite with {lowest:g} <= min <= max <= {highest:g}"
+            )
+        margin = check_number(payload["margin"], "margin", low=0.0, high=10.0)
+        return cls(low=low, high=high, margin=margin)
 
 
 @dataclass(slots=True)  # not frozen: a frozen __init__ costs a microsecond per frame

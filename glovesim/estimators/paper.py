@@ -184,8 +184,6 @@ class PaperEstimator(Estimator):
     def fit(cls, calibration_set: Recording, settings: FitSettings) -> PaperEstimator:
         if calibration_set.sensors is None:
             raise CalibrationError(f"{calibration_set.source}: calibration set has no sensors")
-        if settings.points < 2:
-            raise CalibrationError(f"--points must be at least 2, not {settings.points}")
         present = set(calibration_set.angle_names)
         joints = _producible_joints(present)
         if not joints:

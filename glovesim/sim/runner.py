@@ -34,6 +34,7 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.outputs import check_outputs
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -536,10 +537,13 @@ def run_path(path: str | Path, *, render: str | Path | None = None) -> list[RunR
     files = scenario_files(path)
     if render is not None and len(files) != 1:
         raise GlovesimError(f"--render takes one scenario file, {path} holds {len(files)}")
-    results = [run_scenario(file, log_fps=LOG_FPS if render else None) for file in files]
-    if render is not None:
-        render_result(results[0], render)
-    return results
+    if render is None:
+        return [run_scenario(file, log_fps=None) for file in files]
+    scenario = load_scenario(files[0])
+    check_outputs([render], scenario.input_files())
+    result = run_scenario(scenario, log_fps=LOG_FPS)
+    render_result(result, render)
+    return [result]
 
 
 def format_table(results: Sequence[RunResult]) -> str:

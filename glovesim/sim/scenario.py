@@ -165,6 +165,16 @@ class Scenario:
     def pattern(self) -> str:
         return self.source.pattern or self.grasp
 
+    def input_files(self) -> list[Path]:
+        """The files this scenario reads: itself, its recording, calibration and object MJCF
+        (an output must not be one of them, glovesim.outputs.check_outputs)."""
+        files = [self.path, self.source.file]
+        if self.estimator.calibration != "synthetic":
+            files.append(Path(self.estimator.calibration))
+        if self.object.name.endswith(".xml"):
+            files.append(Path(self.object.name))
+        return [Path(f) for f in files if f is not None]
+
 
 class _Section:
     """Typed access to one TOML table; every error names file, section and field."""
