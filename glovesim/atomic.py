@@ -20,7 +20,7 @@ from typing import IO, Any
 from glovesim.errors import OutputError
 from glovesim.outputs import OutputTarget, os_error_text, resolve_output
 
-__all__ = ["atomic_path", "atomic_write"]
+__all__ = ["LiveFile", "atomic_path", "atomic_write", "live_file"]
 
 # Long enough to recognise, short enough that the temporary name stays legal when the
 # target's own name is near the file system's limit (255 bytes).
@@ -107,3 +107,68 @@ def atomic_write(path: str | Path, mode: str = "w", **open_kwargs: Any) -> Itera
         yield handle
         handle.flush()
         os.fsync(handle.fileno())
+
+
+class LiveFile:
+    """A file written and flushed line by line that takes the place of its target only once
+    `publish()` is called (glovesim record: at the first frame). Until then the target, if
+    any, is untouched; a device or FIFO target is written directly and is 'published' at once.
+    """
+
+    def __init__(self, handle: IO[str], tmp: Path | None, target: OutputTarget, shown: Path):
+        self.handle = handle
+        self.target = target
+        self.existed = target.kind != "new"
+        self._tmp = tmp
+        self._shown = shown
+
+    @property
+    def published(self) -> bool:
+        return self._tmp is None
+
+    def write_line(self, line: str) -> None:
+        """One line, written and flushed at once (a kill loses at most the line being written)."""
+        self.handle.write(line + "\n")
+        self.handle.flush()
+
+    def publish(self) -> None:
+        """Rename the file onto its target; writing goes on into the same open file."""
+        if self._tmp is None:
+            return
+        try:
+            os.replace(self._tmp, self.target.path)
+        except OSError as error:
+            raise OutputError(f"{self._shown}: cannot write: {os_error_text(error)}") from None
+        self._tmp = None
+
+    def discard(self) -> None:
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def live_file(path: str | Path) -> Iterator[LiveFile]:
+    """A LiveFile for the output `path` (rules of glovesim.outputs). If the block ends (or
+    fails, or a signal stops it) before `publish()`, the temporary file is removed."""
+    shown = Path(path)
+    target = resolve_output(path)
+    if target.kind == "special":
+        try:
+            handle = open(target.path, "w", encoding="utf-8", newline="")  # noqa: SIM115
+        except OSError as error:
+            raise OutputError(f"{shown}: cannot write: {os_error_text(error)}") from None
+        with handle:
+            yield LiveFile(handle, None, target, shown)
+        return
+    tmp = _temporary(target.path.parent, target.path, shown)
+    live: LiveFile | None = None
+    try:
+        _give_mode(tmp, target)
+        with open(tmp, "w", encoding="utf-8", newline="") as handle:
+            live = LiveFile(handle, tmp, target, shown)
+            yield live
+    finally:
+        if live is not None:
+            live.discard()
+        else:
+            tmp.unlink(missing_ok=True)

@@ -143,3 +143,85 @@ def test_recording_goes_on_across_a_disconnect(tmp_path):
     gap = np.diff(recording.t).max()
     assert gap == pytest.approx(0.3, abs=0.1)  # glove time runs on through the gap
     assert len(recording) == pytest.approx(0.7 * RATE, abs=0.1 * RATE)
+
+
+def _fake_glove(frames: list[bytes], delay_s: float = 0.05):
+    """A pty that answers nothing and, after `delay_s`, sends `frames` once: a glove of the
+    wrong mode, or (no frames) a silent one. Returns (port path, stop)."""
+    import os
+    import threading
+    import tty
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    stop = threading.Event()
+
+    def serve() -> None:
+        time.sleep(delay_s)
+        for packet in frames:
+            if stop.is_set():
+                return
+            os.write(master, packet)
+            time.sleep(0.005)
+        while not stop.is_set():
+            try:
+                os.read(master, 4096)  # swallow commands
+            except OSError:
+                return
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+
+    def close() -> None:
+        stop.set()
+        os.close(master)
+        os.close(slave)
+
+    return os.ttyname(slave), close
+
+
+def test_force_against_a_silent_glove_keeps_the_old_file(tmp_path):
+    from glovesim.glove.serial_reader import ReaderSettings
+
+    out = tmp_path / "s.csv"
+    out.write_text("good recording\n")
+    out.chmod(0o640)
+    port, close = _fake_glove([])
+    try:
+        with pytest.raises(GloveError, match="left unchanged"):
+            record_session(port, out, force=True, settings=ReaderSettings(timeout_s=0.3))
+    finally:
+        close()
+    assert out.read_text() == "good recording\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.csv"]
+
+
+def test_force_replaces_at_the_first_frame_and_keeps_the_mode(tmp_path):
+    out = tmp_path / "s.csv"
+    out.write_text("old\n")
+    out.chmod(0o640)
+    emu = Emulator(ramp(), rate_hz=RATE)
+    with emu.start():
+        summary = record_session(emu.port, out, force=True, duration=0.1)
+    assert summary.frames > 0 and summary.existed
+    assert read_recording(out, require_sensors=True).sensors.shape[0] == summary.frames
+    assert out.stat().st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.csv"]
+
+
+def test_frames_of_another_mode_are_dropped_and_counted(tmp_path):
+    from glovesim.glove import dg5
+    from glovesim.glove.serial_reader import ReaderSettings
+
+    wrong = [dg5.encode_frame(1, clock_ms=1000 + 10 * k, fingers=(1, 2, 3, 4, 5)) for k in range(5)]
+    right = [dg5.encode_frame(5, clock_ms=2000 + 10 * k, fingers=(5, 4, 3, 2, 1)) for k in range(5)]
+    port, close = _fake_glove(wrong + right)
+    out = tmp_path / "s.csv"
+    try:
+        with pytest.raises(GloveError, match="keeps the 5 frames"):
+            record_session(port, out, mode=5, settings=ReaderSettings(timeout_s=0.4))
+    finally:
+        close()
+    recording = read_recording(out, require_sensors=True)
+    assert len(recording) == 5
+    assert np.all(recording.sensors == [5, 4, 3, 2, 1])

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import secrets
 import select
 import sys
 import termios
@@ -39,6 +40,8 @@ import numpy as np
 
 from glovesim.errors import GloveError
 from glovesim.glove import dg5
+from glovesim.limits import MAX_DURATION_S, check_count, check_number, check_seed
+from glovesim.outputs import os_error_text
 
 __all__ = [
     "Emulator",
@@ -161,6 +164,48 @@ def file_source(path: str | Path) -> np.ndarray:
     return np.clip(np.rint(recording.sensors), 0, 0xFFFF).astype(np.int64)
 
 
+# What `--link` may replace: a symlink to a terminal device, the kind emulate makes (a stale
+# one from an emulator that was killed, or another emulator's).
+_TERMINAL_PREFIXES = ("/dev/pts/", "/dev/tty")
+
+
+def _points_to(link: Path, target: str) -> bool:
+    try:
+        return os.readlink(link) == target
+    except OSError:
+        return False
+
+
+def _make_link(link: Path, target: str) -> None:
+    """Make `link` a symlink to the pty `target`, atomically; refuse to replace anything but
+    an emulator's link (a regular file, a folder, a link elsewhere are someone else's)."""
+    if os.path.lexists(link):
+        if not link.is_symlink():
+            raise GloveError(
+                f"--link {link}: exists and is not a symlink; emulate replaces only a link "
+                "to a pseudo-terminal (remove it or choose another path)"
+            )
+        current = os.readlink(link)
+        if not current.startswith(_TERMINAL_PREFIXES):
+            raise GloveError(
+                f"--link {link}: is a symlink to {current}, not to a pseudo-terminal; emulate "
+                "replaces only such links (remove it or choose another path)"
+            )
+    try:
+        for _ in range(100):
+            tmp = link.with_name(f".{link.name[:40]}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+            try:
+                os.symlink(target, tmp)
+                break
+            except FileExistsError:
+                continue
+        else:
+            raise FileExistsError(f"no free temporary name beside {link}")
+        os.replace(tmp, link)
+    except OSError as error:
+        raise GloveError(f"--link {link}: cannot make the link: {os_error_text(error)}") from None
+
+
 def _quaternion(t: float) -> tuple[float, float, float, float]:
     # a slow wobble about a tilted axis: plausible, unit norm
     angle = 0.3 * np.sin(0.5 * t)
@@ -232,11 +277,11 @@ class Emulator:
         self._master, self._slave = master, slave
         self.path = os.ttyname(slave)
         if self.link is not None:
-            tmp = self.link.with_name(f".{self.link.name}.{os.getpid()}.tmp")
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-            os.symlink(self.path, tmp)
-            os.replace(tmp, self.link)
+            try:
+                _make_link(self.link, self.path)
+            except GloveError:
+                self._vanish()
+                raise
         return self.port
 
     @property
@@ -248,7 +293,8 @@ class Emulator:
         return self.path
 
     def _vanish(self) -> None:
-        if self.link is not None:
+        if self.link is not None and self.path is not None and _points_to(self.link, self.path):
+            # Only the link this emulator made: a path someone reused meanwhile stays.
             with contextlib.suppress(FileNotFoundError):
                 self.link.unlink()
         for fd in (self._master, self._slave):
@@ -480,6 +526,10 @@ def run_emulator(
         raise GloveError(f"--channels {channels!r}: integers 0..4, thumb first") from None
     if not 0 < rate_hz <= 1000:
         raise GloveError(f"--rate must be in (0, 1000] Hz, got {rate_hz}")
+    if duration is not None:
+        check_number(duration, "--duration", low=0.0, low_open=True, high=MAX_DURATION_S, unit="s")
+    check_count(device_id, "--device-id", low=0, high=0xFFFF)
+    check_seed(seed)
     values = synthetic_source(rate_hz, seed) if source == "synthetic" else file_source(source)
     emulator = Emulator(
         values, rate_hz=rate_hz, faults=spec, link=link, device_id=device_id, channels=wiring

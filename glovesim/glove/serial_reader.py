@@ -31,6 +31,7 @@ import serial.tools.list_ports
 from glovesim.errors import GloveError, GlovePortError, GloveTimeoutError
 from glovesim.glove import dg5
 from glovesim.joints import FINGERS
+from glovesim.limits import MAX_TIMEOUT_S, check_count, check_number
 
 __all__ = [
     "ChannelMap",
@@ -44,6 +45,9 @@ __all__ = [
 ]
 
 HANDS = ("right", "left")
+# Serial line rates a USB or Bluetooth serial adapter accepts (the DG5 uses 115200).
+MIN_BAUD = 50
+MAX_BAUD = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,8 @@ class ReaderSettings:
             raise GloveError(f"streaming mode must be 0..5, not {self.mode}")
         if not self.timeout_s > 0:
             raise GloveError(f"timeout must be positive, got {self.timeout_s}")
+        check_number(self.timeout_s, "--timeout", low=0.0, low_open=True, high=MAX_TIMEOUT_S)
+        check_count(self.baudrate, "--baud", low=MIN_BAUD, high=MAX_BAUD)
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,6 +150,7 @@ class ReaderStats:
     crc_errors: int = 0
     skipped_bytes: int = 0
     dropped: int = 0  # gaps in the glove clock while connected
+    wrong_mode: int = 0  # frames of a streaming mode other than the one asked for, dropped
     missed_while_away: int = 0  # clock gaps across a reconnect
     late: int = 0
     reconnects: int = 0
@@ -161,6 +168,7 @@ class ReaderStats:
             "crc_errors": self.crc_errors,
             "skipped_bytes": self.skipped_bytes,
             "dropped": self.dropped,
+            "wrong_mode": self.wrong_mode,
             "missed_while_away": self.missed_while_away,
             "late": self.late,
             "reconnects": self.reconnects,
@@ -453,8 +461,14 @@ class GloveReader:
             return
         for packet in self._parser.feed(data):
             if isinstance(packet, dg5.Frame):
-                if self._streaming:
-                    self._pending.append(self._sample(packet, host))
+                if not self._streaming:
+                    continue
+                if packet.mode != self._mode:
+                    # Another session's mode still in flight, or a glove that ignored the
+                    # start command: its rows would not fit the caller's columns.
+                    self.stats.wrong_mode += 1
+                    continue
+                self._pending.append(self._sample(packet, host))
             elif isinstance(packet, dg5.IdReply):
                 self.last_id = packet
             else:
