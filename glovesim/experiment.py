@@ -208,6 +208,15 @@ def _relabel(recording: Recording, subject: str, role: str) -> Recording:
     return relabelled
 
 
+def _check_cohort_size(subjects: int, trials: int) -> None:
+    if subjects < 1:
+        raise ExperimentError(f"--subjects must be at least 1, not {subjects}")
+    if trials < 1:
+        raise ExperimentError(f"--trials must be at least 1, not {trials}")
+    check_count(subjects, "--subjects", high=MAX_COHORT)
+    check_count(trials, "--trials", high=MAX_TRIALS)
+
+
 def synthetic_cohort(
     subjects: int,
     seed: int,
@@ -226,12 +235,7 @@ def synthetic_cohort(
     from glovesim.subjects import ADL_GRASPS, REPRESENTATIVE_PATTERNS, make_subjects
     from glovesim.synth import synthesize
 
-    if subjects < 1:
-        raise ExperimentError(f"--subjects must be at least 1, not {subjects}")
-    if trials < 1:
-        raise ExperimentError(f"--trials must be at least 1, not {trials}")
-    check_count(subjects, "--subjects", high=MAX_COHORT)
-    check_count(trials, "--trials", high=MAX_TRIALS)
+    _check_cohort_size(subjects, trials)
     calibration = tuple(calibration_patterns or REPRESENTATIVE_PATTERNS)
     test = tuple(test_patterns or ADL_GRASPS)
     people = make_subjects(subjects, seed)
@@ -665,6 +669,8 @@ def run_experiment(
         raise ExperimentError(f"{outdir}: exists and is not a directory")
     check_outputs(report_paths(outdir).values(), reference or ())
     check_seed(seed)
+    if not reference:
+        _check_cohort_size(subjects, trials)  # before the progress bar shows
     count = len(reference) if reference else subjects
     if protocol == "both" and count == 1:
         # One subject has no others to pool: "both" means every protocol that applies.

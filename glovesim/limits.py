@@ -17,9 +17,11 @@ __all__ = [
     "MAX_CALIBRATION_BYTES",
     "MAX_COHORT",
     "MAX_DURATION_S",
+    "MAX_LIVE_TRIALS",
     "MAX_POINTS",
     "MAX_RATE_HZ",
     "MAX_SAMPLES",
+    "MAX_SCENARIO_BYTES",
     "MAX_SEED",
     "MAX_SUBJECTS",
     "MAX_SUBJECT_NUMBER",
@@ -56,10 +58,12 @@ MAX_TRIAL_SPAN_S = 3600.0
 MAX_DURATION_S = 7 * 24 * 3600.0  # record / emulate --duration
 MAX_TIMEOUT_S = 3600.0  # --timeout without a frame
 MAX_TRIAL_SECONDS = 60.0  # a timed live-calibration trial
+MAX_LIVE_TRIALS = 50  # trials per pattern a person performs at the terminal
 # Physical ranges. A DG5 reports 0 (straight) .. 1000 (bent) per finger in an unsigned 16-bit
 # field; values a glove can put on the wire lie in 0 .. 65535. Joint angles lie within a turn.
 SENSOR_WIRE_RANGE = (0.0, 65535.0)
 ANGLE_LIMIT_DEG = 360.0
+MAX_SCENARIO_BYTES = 1024 * 1024  # a scenario is a page of TOML
 # A calibration file is a few hundred kB; anything this large is not one.
 MAX_CALIBRATION_BYTES = 64 * 1024 * 1024
 

@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import signal
 import sys
+import zipfile
 from collections.abc import Iterator, Sequence
 
 from glovesim.cli import estimation, glove, simulation, synthetic
@@ -112,6 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail("not enough memory for this input (see the limits in docs/files.md)")
     except (OverflowError, ValueError) as error:
         return fail(f"invalid value: {error}")
+    except zipfile.BadZipFile as error:  # a file named .npz that is not one
+        return fail(f"not a readable .npz file: {error}")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from glovesim.data import Recording, read_recording, write_recording
 from glovesim.errors import CalibrationError, GloveError, GlovesimError
 from glovesim.estimators.base import FitSettings
 from glovesim.joints import FINGERS
+from glovesim.limits import MAX_LIVE_TRIALS, MAX_TRIAL_SECONDS, check_count, check_number
 
 __all__ = ["LiveTrial", "TrialRecorder", "reference_recording", "run_live_calibration"]
 
@@ -205,6 +206,9 @@ def run_live_calibration(
         raise GlovesimError(f"--trials must be at least 2 per pattern, not {trials}")
     if not trial_seconds > 0 or open_seconds < 0:
         raise GlovesimError("trial and rest times must be positive")
+    check_count(trials, "--trials", low=2, high=MAX_LIVE_TRIALS)
+    check_number(trial_seconds, "--trial-seconds", low=0.0, low_open=True, high=MAX_TRIAL_SECONDS)
+    check_number(open_seconds, "open_seconds", low=0.0, high=MAX_TRIAL_SECONDS)
     # the reference first: a bad --reference fails before the user does any work
     ref = reference_recording(patterns, trials, reference)
 

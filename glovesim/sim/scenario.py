@@ -27,6 +27,7 @@ from typing import Any
 
 from glovesim.errors import ScenarioError
 from glovesim.joints import FINGERS
+from glovesim.limits import MAX_SCENARIO_BYTES
 
 __all__ = [
     "SOURCE_KINDS",
@@ -464,17 +465,27 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     where = str(path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_SCENARIO_BYTES + 1)
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{where}: larger than {MAX_SCENARIO_BYTES // 1024} kB: not a scenario"
+            )
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise ScenarioError(f"{where}: no such scenario file") from None
     except IsADirectoryError:
         raise ScenarioError(f"{where}: is a directory, not a scenario file") from None
     except UnicodeDecodeError as error:
         raise ScenarioError(f"{where}: not UTF-8 text ({error})") from None
+    except OSError as error:
+        raise ScenarioError(f"{where}: cannot read: {error.strerror or error}") from None
     try:
         payload = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not valid TOML: nested too deeply") from None
     scenario = parse_scenario(payload, where, base=path.resolve().parent)
     return Scenario(**{**scenario.__dict__, "path": path})
 
