@@ -181,3 +181,15 @@ def test_unknown_pattern_and_bad_rate() -> None:
         subject.motion("tip", np.random.default_rng(0), rate_hz=0)
     with pytest.raises(GlovesimError):
         make_subjects(0, seed=1)
+
+
+def test_a_subject_is_drawn_from_its_own_seed():
+    from glovesim.subjects import make_subject
+
+    cohort = make_subjects(5, seed=7)
+    assert [make_subject(k, 7) for k in range(1, 6)] == cohort
+    assert make_subject(999_999, 7).name == "s999999"
+    with pytest.raises(GlovesimError):
+        make_subject(0, 7)
+    with pytest.raises(GlovesimError):
+        make_subject(1, -1)
