@@ -116,8 +116,11 @@ def run_teleop(
 
     from glovesim.calibration import load_calibration
     from glovesim.glove.serial_reader import GloveReader, ReaderSettings
+    from glovesim.limits import MAX_DURATION_S, check_number
     from glovesim.sim.hand import HandActuators
 
+    if duration is not None:
+        check_number(duration, "--duration", low=0.0, low_open=True, high=MAX_DURATION_S, unit="s")
     estimator = load_calibration(calibration)
     model = _scene(scenario)
     data = mujoco.MjData(model)

@@ -340,6 +340,16 @@ NUMBER_CASES = [
         text="--trial-seconds",
     ),
     Case("live-baud", "calibrate --live --port /dev/null -o c.json --baud -5", text="--baud"),
+    Case(
+        "teleop-duration",
+        "teleop --port /dev/null --calibration calib.json --headless --duration -1",
+        text="--duration",
+    ),
+    Case(
+        "teleop-calibration",
+        "teleop --port /dev/null --calibration cal.csv --headless --duration 1",
+        text="cal.csv",
+    ),
     Case("emulate-rate-huge", "emulate --rate 1e9", text="--rate"),
     Case("emulate-rate-nan", "emulate --rate nan", text="--rate"),
     Case("emulate-duration-negative", "emulate --duration -1", text="--duration"),
