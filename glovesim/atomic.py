@@ -12,13 +12,14 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
 from glovesim.errors import OutputError
-from glovesim.outputs import OutputTarget, os_error_text, resolve_output
+from glovesim.outputs import OutputTarget, descriptor_of, os_error_text, resolve_output
 
 __all__ = ["LiveFile", "atomic_path", "atomic_write", "live_file"]
 
@@ -62,10 +63,21 @@ def _give_mode(tmp: Path, target: OutputTarget) -> None:
     os.chmod(tmp, target.mode)
 
 
+def _open_special(target: Path, mode: str, **kwargs: Any) -> IO[Any]:
+    """A device or FIFO by name; /dev/stdout and /dev/fd/N: that very descriptor."""
+    descriptor = descriptor_of(target)
+    if descriptor is None:
+        return open(target, mode, **kwargs)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            stream.flush()  # what was printed before comes first
+    return open(descriptor, mode, closefd=False, **kwargs)
+
+
 def _copy_into(tmp: Path, target: Path, shown: Path) -> None:
     """Write a finished temporary file through to a device or FIFO."""
     try:
-        with open(tmp, "rb") as source, open(target, "wb") as sink:
+        with open(tmp, "rb") as source, _open_special(target, "wb") as sink:
             shutil.copyfileobj(source, sink)
     except OSError as error:
         raise OutputError(f"{shown}: cannot write: {os_error_text(error)}") from None
@@ -154,7 +166,7 @@ def live_file(path: str | Path) -> Iterator[LiveFile]:
     target = resolve_output(path)
     if target.kind == "special":
         try:
-            handle = open(target.path, "w", encoding="utf-8", newline="")  # noqa: SIM115
+            handle = _open_special(target.path, "w", encoding="utf-8", newline="")
         except OSError as error:
             raise OutputError(f"{shown}: cannot write: {os_error_text(error)}") from None
         with handle:

@@ -4,7 +4,8 @@
   hard links too) is refused, as are two outputs naming one file. Only regular files count:
   `-o /dev/stdout` beside an input read from `/dev/stdin` on the same terminal is fine.
 - A symlink at -o is followed: its target is replaced (atomically) and the link stays.
-- A character device or FIFO (/dev/null, /dev/stdout, a named pipe) is written through: the
+- A character device or FIFO (/dev/null, a terminal, a named pipe) and a descriptor name
+  (/dev/stdout, /dev/fd/N, even when it points at a regular file) are written through: the
   finished output is copied into it, nothing is renamed over it.
 - A directory, a block device or a socket at -o is refused.
 - A replaced regular file keeps its permission bits (and its owner, where the user may set it).
@@ -24,7 +25,7 @@ from pathlib import Path
 
 from glovesim.errors import OutputError
 
-__all__ = ["OutputTarget", "check_outputs", "os_error_text", "resolve_output"]
+__all__ = ["OutputTarget", "check_outputs", "descriptor_of", "os_error_text", "resolve_output"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,25 @@ class OutputTarget:
     gid: int | None = None
 
 
+# Names of a process's open file descriptors: written through whatever they point at.
+_DESCRIPTOR_PATHS = ("/dev/stdout", "/dev/stderr", "/dev/fd/", "/proc/self/fd/")
+_NAMED_DESCRIPTORS = {"/dev/stdout": 1, "/dev/stderr": 2}
+
+
+def descriptor_of(path: str | Path) -> int | None:
+    """The open file descriptor a name like /dev/stdout or /dev/fd/3 stands for, else None.
+
+    Writing goes to that descriptor itself, not to a fresh open() of the name: a new open of
+    /dev/stdout redirected to a file would start at offset 0 and truncate it under the shell."""
+    text = str(path)
+    if text in _NAMED_DESCRIPTORS:
+        return _NAMED_DESCRIPTORS[text]
+    for prefix in ("/dev/fd/", "/proc/self/fd/"):
+        if text.startswith(prefix) and text[len(prefix) :].isdigit():
+            return int(text[len(prefix) :])
+    return None
+
+
 def os_error_text(error: OSError) -> str:
     """The operating system's reason, without Python's '[Errno N]' wrapping."""
     return error.strerror or str(error)
@@ -54,19 +74,21 @@ def resolve_output(path: str | Path) -> OutputTarget:
         raise OutputError("an output path must not be empty")
     try:
         real = Path(os.path.realpath(given))
-    except (OSError, ValueError) as error:
-        raise OutputError(f"{given}: not a usable output path ({error})") from None
-    try:
-        info = os.stat(real)
+        info = os.stat(given)  # follows symlinks, including /dev/stdout's to a pipe
     except FileNotFoundError:
-        return OutputTarget(real, "new")
-    except OSError as error:
-        raise OutputError(f"{given}: cannot use as an output: {os_error_text(error)}") from None
+        return OutputTarget(real, "new")  # a dangling symlink creates its target
+    except (OSError, ValueError) as error:
+        text = os_error_text(error) if isinstance(error, OSError) else str(error)
+        raise OutputError(f"{given}: cannot use as an output: {text}") from None
     mode = info.st_mode
+    if str(given).startswith(_DESCRIPTOR_PATHS) and not stat.S_ISDIR(mode):
+        # An open descriptor (`-o /dev/stdout > file`): write into it, keeping the shell's file.
+        return OutputTarget(given, "special")
     if stat.S_ISREG(mode):
         return OutputTarget(real, "file", stat.S_IMODE(mode), info.st_uid, info.st_gid)
     if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
-        return OutputTarget(real, "special")
+        # Opened by the name given: /dev/stdout's target (pipe:[N]) has no usable path.
+        return OutputTarget(given, "special")
     if stat.S_ISDIR(mode):
         raise OutputError(f"{given}: is a directory; name a file to write")
     kind = "block device" if stat.S_ISBLK(mode) else "socket" if stat.S_ISSOCK(mode) else "file"

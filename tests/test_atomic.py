@@ -113,3 +113,16 @@ def test_a_live_file_takes_its_name_only_when_published(tmp_path):
         live.write_line("frame 2")
         assert target.read_text() == "header\nframe\nframe 2\n"
     assert [p.name for p in tmp_path.iterdir()] == ["s.csv"]
+
+
+def test_a_descriptor_name_writes_into_that_descriptor(tmp_path):
+    """`-o /dev/fd/N` (or /dev/stdout redirected to a file) appends to the open descriptor
+    instead of reopening, and so truncating, the file behind it."""
+    target = tmp_path / "shell.txt"
+    with open(target, "w") as shell:
+        shell.write("before\n")
+        shell.flush()
+        with atomic_write(f"/dev/fd/{shell.fileno()}") as handle:
+            handle.write("data\n")
+        shell.write("after\n")
+    assert target.read_text() == "before\ndata\nafter\n"
