@@ -458,16 +458,29 @@ def test_any_edit_of_a_calibration_is_handled(
 ):
     """One field of a valid calibration replaced by any JSON value: exit 0 or 2, one line."""
     folder = tmp_path_factory.mktemp("edit")
+    estimate_edited(
+        world,
+        folder,
+        lambda: _edit(folder / "calib.json", lambda c: c.__setitem__(field, value)),
+        "calib.json",
+        capsys,
+        monkeypatch,
+    )
+
+
+def estimate_edited(world: Path, folder: Path, edit, named: str, capsys, monkeypatch) -> None:
+    """`estimate` on the world's calibration and recording after `edit()`: exit 0 (an output
+    written) or 2 (none written, one line naming `named`)."""
     shutil.copy(world / "calib.json", folder / "calib.json")
     shutil.copy(world / "test.csv", folder / "test.csv")
-    _edit(folder / "calib.json", lambda c: c.__setitem__(field, value))
+    edit()
     monkeypatch.chdir(folder)
     capsys.readouterr()
     with alarm(TIMEOUT_S):
         rc = main(["estimate", "calib.json", "test.csv", "-o", "out.csv"])
     err = capsys.readouterr().err
     assert rc in (0, 2), err
-    check_message("estimate", rc, err, "calib.json")
+    check_message("estimate", rc, err, named)
     assert (folder / "out.csv").exists() == (rc == 0)
 
 
@@ -598,17 +611,8 @@ def test_any_cell_of_a_recording_is_handled(
 ):
     """Any text in one cell of the recording: exit 0 or 2, one line, never a traceback."""
     folder = tmp_path_factory.mktemp("cell")
-    shutil.copy(world / "calib.json", folder / "calib.json")
-    shutil.copy(world / "test.csv", folder / "test.csv")
-    _cell(folder, "test.csv", column, value)
-    monkeypatch.chdir(folder)
-    capsys.readouterr()
-    with alarm(TIMEOUT_S):
-        rc = main(["estimate", "calib.json", "test.csv", "-o", "out.csv"])
-    err = capsys.readouterr().err
-    assert rc in (0, 2), err
-    check_message("estimate", rc, err, "test.csv")
-    assert (folder / "out.csv").exists() == (rc == 0)
+    edit = lambda: _cell(folder, "test.csv", column, value)  # noqa: E731
+    estimate_edited(world, folder, edit, "test.csv", capsys, monkeypatch)
 
 
 # --- 10: glove links ----------------------------------------------------------------------
