@@ -17,6 +17,7 @@ __all__ = [
     "MAX_CALIBRATION_BYTES",
     "MAX_COHORT",
     "MAX_DURATION_S",
+    "MAX_GLOVE_SIGNAL_S",
     "MAX_LIVE_TRIALS",
     "MAX_POINTS",
     "MAX_RATE_HZ",
@@ -55,6 +56,8 @@ MAX_SAMPLES = 2_000_000
 # One trial of a recording may span at most this much time: sensing a trial resamples it at the
 # glove's rate, so its span, not its row count, sets the cost.
 MAX_TRIAL_SPAN_S = 3600.0
+# A recording driving a scenario: its trial is the closing phase, simulated step by step.
+MAX_GLOVE_SIGNAL_S = 600.0
 MAX_DURATION_S = 7 * 24 * 3600.0  # record / emulate --duration
 MAX_TIMEOUT_S = 3600.0  # --timeout without a frame
 MAX_TRIAL_SECONDS = 60.0  # a timed live-calibration trial

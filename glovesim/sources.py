@@ -25,6 +25,7 @@ from glovesim.data import Recording, read_recording
 from glovesim.errors import ScenarioError
 from glovesim.estimators.base import Estimator
 from glovesim.joints import JOINT_NAMES
+from glovesim.limits import MAX_GLOVE_SIGNAL_S
 
 __all__ = [
     "GloveFrames",
@@ -97,7 +98,16 @@ def _recording_trial(path: Path, trial: str | None) -> Recording:
         chosen = matches[0]
     part = recording.select(chosen.rows)
     order = np.argsort(part.t, kind="stable")
-    return part.select(order)
+    part = part.select(order)
+    span = float(part.t[-1] - part.t[0])
+    if span > MAX_GLOVE_SIGNAL_S:
+        # The closing phase lasts as long as the signal: a stray time stamp would make the
+        # simulation run for hours.
+        raise ScenarioError(
+            f"{path}: trial '{chosen.name}' spans {span:.6g} s; a scenario's glove signal may "
+            f"last at most {MAX_GLOVE_SIGNAL_S:g} s (a time stamp in the wrong unit?)"
+        )
+    return part
 
 
 def glove_frames(source, pattern: str) -> GloveFrames:

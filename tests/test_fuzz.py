@@ -551,14 +551,22 @@ def _cell(folder: Path, name: str, column: str, value: str, row: int = 5) -> Non
 def test_recordings_bounded_by_glovesim(world, tmp_path, capsys, monkeypatch):
     """Recording defects caught outside the CSV reader."""
     folder = fresh(world, tmp_path)
-    shutil.copy(folder / "ref.csv", folder / "far.csv")
-    last = len((folder / "far.csv").read_text().splitlines()) - 1
-    _cell(folder, "far.csv", "t", "1e5", row=last)
+    for source, name in (
+        ("ref.csv", "far.csv"),
+        ("test.csv", "rec.png"),
+    ):  # scen.toml reads rec.png
+        shutil.copy(folder / source, folder / name)
+        last = len((folder / name).read_text().splitlines()) - 1
+        _cell(folder, name, "t", "1e5", row=last)
     (folder / "fake.npz").write_bytes(b"PK\x03\x04 not really a zip")
     (folder / "text.npz").write_text("trial,pattern\n")
     (folder / "dir.csv").mkdir()
     for argv, text in [
         ("sense far.csv -o out.csv", "spans"),
+        ("run scen.toml", "spans"),
+        ("estimate /proc/self/mem test.csv -o out.csv", "cannot read"),
+        ("estimate calib.json /proc/self/mem -o out.csv", "cannot read"),
+        ("run /proc/self/mem", "cannot read"),
         ("estimate calib.json fake.npz -o out.csv", "npz"),
         ("estimate calib.json text.npz -o out.csv", "npz"),
         ("estimate calib.json dir.csv -o out.csv", "directory"),
