@@ -435,7 +435,7 @@ def make_subject(number: int, seed: int) -> Subject:
 
     Each subject has its own random stream (seed, number - 1): building s999 draws one
     subject, not the 998 before it, and it is the subject make_subjects(n >= 999) holds."""
-    check_seed(seed)
+    check_seed(seed, "seed")
     check_count(number, "subject number", low=1, high=MAX_SUBJECT_NUMBER)
     rng = np.random.default_rng(_subject_seed(seed, number - 1))
     return Subject.sample(rng, f"s{number:02d}")

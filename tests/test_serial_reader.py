@@ -205,3 +205,18 @@ def test_emulator_obeys_a_wrong_checksum(emulator):
     assert dg5.StreamParser().feed(data)
     assert emulator.stats.bad_crc_commands == 1
     assert os.path.exists(emulator.port)
+
+
+def test_frames_of_another_mode_are_dropped_and_counted():
+    """A glove switched to mode 1 behind the reader's back (another program, an earlier
+    session): its frames would not fit the caller's columns, so they are dropped and counted."""
+    emu = Emulator(ramp(), rate_hz=RATE)
+    with emu.start(), GloveReader(emu.port, ReaderSettings(mode=5, timeout_s=0.3)) as reader:
+        assert collect(reader, 0.2)
+        reader._write(dg5.encode_start(1))  # the glove now streams mode 1
+        # Until the reader's restart (after 0.5 s without a frame) puts the glove back into
+        # mode 5, every frame is of mode 1: none is delivered, all are counted.
+        delivered = collect(reader, 1.0)
+        assert {s.frame.mode for s in delivered} == {5}
+        assert reader.stats.wrong_mode > 0.3 * RATE
+    assert reader.stats.as_dict()["wrong_mode"] == reader.stats.wrong_mode
