@@ -22,7 +22,7 @@ from glovesim.cli._command import Command
 from glovesim.errors import GlovesimError
 from glovesim.outputs import check_outputs, os_error_text
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "Terminated", "build_parser", "main"]
 
 # The order of `glovesim --help`: the data flow, from glove data to the simulated hand.
 COMMANDS: list[Command] = [
