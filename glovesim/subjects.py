@@ -446,6 +446,7 @@ def make_subjects(n: int, seed: int) -> list[Subject]:
     if n < 1:
         raise SubjectError(f"need at least one subject, got {n}")
     check_count(n, "--subjects", high=MAX_SUBJECTS)
+    check_seed(seed)
     return [make_subject(k, seed) for k in range(1, n + 1)]
 
 
