@@ -110,11 +110,12 @@ def run_teleop(
     from glovesim.calibration import load_calibration
     from glovesim.glove.serial_reader import GloveReader, ReaderSettings
     from glovesim.joints import JOINT_NAMES
+    from glovesim.limits import MAX_DURATION_S, check_number
     from glovesim.sim.episode import Episode
     from glovesim.sim.runner import prepare_live, render_result
 
-    if duration is not None and not (np.isfinite(duration) and 0 < duration <= 86400):
-        raise GlovesimError(f"--duration must lie in (0, 86400] s, got {duration}")
+    if duration is not None:
+        check_number(duration, "--duration", low=0.0, low_open=True, high=MAX_DURATION_S, unit="s")
     video = None if record_video is None else _check_video_path(record_video)
     estimator = load_calibration(calibration)
     columns = [k for k, name in enumerate(estimator.joint_names) if name in JOINT_NAMES]

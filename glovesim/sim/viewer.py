@@ -9,13 +9,16 @@ render_mode="human" both open the viewer here.
 from __future__ import annotations
 
 import os
+import threading
 from typing import Any
 
 import mujoco
 
 from glovesim.errors import RenderError
 
-__all__ = ["display_available", "open_viewer"]
+__all__ = ["Viewer", "display_available", "open_viewer"]
+
+_CLOSE_WAIT_S = 10.0
 
 
 def display_available() -> bool:
@@ -23,7 +26,37 @@ def display_available() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def open_viewer(model: mujoco.MjModel, data: mujoco.MjData, *, frame: bool = True) -> Any:
+class Viewer:
+    """A passive viewer whose close() waits for its window to go.
+
+    mujoco.viewer runs the window in a daemon thread; a process that exits right after
+    Handle.close() kills that thread mid-frame (a segfault or an X error at exit). close()
+    here asks the window to close and joins the viewer's threads."""
+
+    def __init__(self, handle: Any, threads: list[threading.Thread]) -> None:
+        self.handle = handle
+        self._threads = threads
+
+    @property
+    def cam(self) -> mujoco.MjvCamera:
+        return self.handle.cam
+
+    def lock(self) -> Any:
+        return self.handle.lock()
+
+    def is_running(self) -> bool:
+        return bool(self.handle.is_running())
+
+    def sync(self) -> None:
+        self.handle.sync()
+
+    def close(self) -> None:
+        self.handle.close()
+        for thread in self._threads:
+            thread.join(timeout=_CLOSE_WAIT_S)
+
+
+def open_viewer(model: mujoco.MjModel, data: mujoco.MjData, *, frame: bool = True) -> Viewer:
     """The passive viewer on (model, data), its side panels hidden and (frame) its camera on
     the hand and the object (glovesim.sim.render.frame_subject). The caller calls .sync()
     after stepping and .close() at the end."""
@@ -34,7 +67,9 @@ def open_viewer(model: mujoco.MjModel, data: mujoco.MjData, *, frame: bool = Tru
         )
     import mujoco.viewer
 
-    viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+    before = set(threading.enumerate())
+    handle = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+    viewer = Viewer(handle, [t for t in threading.enumerate() if t not in before])
     if frame:
         from glovesim.sim.render import frame_subject
 
