@@ -42,7 +42,12 @@ from glovesim.sim.hand import (
     hand_qpos,
 )
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
+
+# PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
+# was one module; so do the names the engine itself uses.
+from glovesim.sim.phases import PHASES as PHASES
 from glovesim.sim.phases import Phase, grasp_phases, live_phases
+from glovesim.sim.phases import minimum_jerk as minimum_jerk
 
 if TYPE_CHECKING:
     from glovesim.sim.scenario import Scenario
