@@ -7,12 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
+    "ActionError",
     "CalibrationError",
     "DataFormatError",
     "GloveError",
     "GlovePortError",
     "GloveTimeoutError",
     "GlovesimError",
+    "InputLimitError",
+    "OutputError",
     "RenderError",
     "ScenarioError",
     "SimulationError",
@@ -48,6 +51,15 @@ class DataFormatError(GlovesimError):
         super().__init__(f"{where}: {message}")
 
 
+class OutputError(GlovesimError):
+    """An output cannot be written where it was asked for: it is an input, a directory, a
+    block device, a foreign file, or its folder refuses it (docs/files.md)."""
+
+
+class InputLimitError(GlovesimError):
+    """A number, count, time span or file size beyond what glovesim accepts (glovesim.limits)."""
+
+
 class CalibrationError(GlovesimError):
     """Calibration data cannot produce a calibration, or a calibration file is unusable."""
 
@@ -62,6 +74,10 @@ class SimulationError(GlovesimError):
 
 class RenderError(SimulationError):
     """Offscreen rendering failed: no usable GL backend (MUJOCO_GL), or bad render arguments."""
+
+
+class ActionError(GlovesimError, ValueError):
+    """An action given to the gymnasium environment is malformed: wrong shape, NaN or inf."""
 
 
 class GloveError(GlovesimError):
