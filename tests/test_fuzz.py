@@ -611,7 +611,11 @@ def test_recording_values_are_bounded(name, world, tmp_path, capsys, monkeypatch
 )
 @given(
     column=st.sampled_from(["t", "s_thumb", "s_little", "trial"]),
-    value=st.text(alphabet=st.characters(blacklist_characters=',"\r\n'), max_size=12)
+    # No lone surrogates: they cannot be written to a UTF-8 file at all.
+    value=st.text(
+        alphabet=st.characters(blacklist_characters=',"\r\n', blacklist_categories=("Cs",)),
+        max_size=12,
+    )
     | st.floats().map(repr),
 )
 def test_any_cell_of_a_recording_is_handled(
