@@ -65,3 +65,13 @@ def test_a_header_with_a_quoted_line_break(tmp_path):
     assert header == ["a\nb", "c"]
     columns = read_csv_columns(str(path), header, numeric={"c"}, required={"c"}, max_rows=10)
     assert columns["c"].tolist() == [2.0] and columns["a\nb"].tolist() == ["1"]
+
+
+def test_every_double_round_trips_exactly(tmp_path):
+    rng = np.random.default_rng(1)
+    values = rng.normal(size=5000) * 10.0 ** rng.uniform(-300, 300, 5000)
+    values[:6] = [0.0, -0.0, 5e-324, 1.7976931348623157e308, 0.1 + 0.2, 1 / 3]
+    path = tmp_path / "d.csv"
+    write_csv_blocks(path, ["v"], [[values]])
+    again = read_csv_columns(str(path), ["v"], numeric={"v"}, required={"v"}, max_rows=10**4)
+    assert again["v"].tobytes() == values.tobytes()  # bit for bit, the sign of zero too
