@@ -64,6 +64,17 @@ def test_column_order_is_free_and_extra_columns_pass_through(tmp_path):
         ("a,tip,0.0,1,2,3,4,5,ten\n", 2, "index_pip", "not a number"),
         ("a,tip,0.0,1,2,3,4,5\n", 2, None, "has 8 cells"),
         ("a,tip,1.0,1,2,3,4,5,10\na,tip,0.5,1,2,3,4,5,10\n", 3, "t", "backwards"),
+        # Values must be finite and physical; the file's span and layout are bounded too.
+        ("a,tip,0.0,1,2,3,4,1e308,10\n", 2, "s_little", "outside -1000..2000"),
+        ("a,tip,0.0,1,2,3,4,5,1e308\n", 2, "index_pip", "outside -360..360"),
+        ("a,tip,0.0,1,2,3,4,5,-361\n", 2, "index_pip", "outside"),
+        ("a,tip,0.0,1,2,3,4,1e309,10\n", 2, "s_little", "finite"),
+        ("a,tip,0.0,1,2,3,4,5,inf\n", 2, "index_pip", "finite"),
+        ("a,tip,0.0,1,2,3,4,5,nan\n", 2, "index_pip", "finite"),
+        ("a,tip,1e308,1,2,3,4,5,10\n", 2, "t", "outside"),
+        ("a,tip,0,1,2,3,4,5,10\na,tip,1e5,1,2,3,4,5,10\n", 3, "t", "span at most 36000 s"),
+        ("a,tip,0,1,2,3,4,5,10\n\na,tip,1,1,2,3,4,5,10\n", 3, None, "blank line"),
+        ("a,tip,0,1,2,3,4,5,10\n,tip,1,1,2,3,4,5,10\n", 3, "trial", "empty trial"),
     ],
 )
 def test_bad_cells_name_file_row_and_column(tmp_path, body, row, column, fragment):
@@ -76,6 +87,7 @@ def test_bad_cells_name_file_row_and_column(tmp_path, body, row, column, fragmen
     assert error.column == column
     assert fragment in str(error)
     assert str(path) in str(error)
+    assert "\n" not in str(error)
 
 
 def test_missing_sensor_column(tmp_path):
@@ -155,32 +167,6 @@ def test_npz_twin_round_trips_and_validates(tmp_path):
 
 
 # --- numeric validation, limits, precision (issue 11) ---------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("body", "row", "column", "fragment"),
-    [
-        ("a,tip,0.0,1,2,3,4,1e308,10\n", 2, "s_little", "outside -1000..2000"),
-        ("a,tip,0.0,1,2,3,4,5,1e308\n", 2, "index_pip", "outside -360..360"),
-        ("a,tip,0.0,1,2,3,4,5,-361\n", 2, "index_pip", "outside"),
-        ("a,tip,0.0,1,2,3,4,1e309,10\n", 2, "s_little", "finite"),
-        ("a,tip,0.0,1,2,3,4,5,inf\n", 2, "index_pip", "finite"),
-        ("a,tip,0.0,1,2,3,4,5,nan\n", 2, "index_pip", "finite"),
-        ("a,tip,1e308,1,2,3,4,5,10\n", 2, "t", "outside"),
-        ("a,tip,0,1,2,3,4,5,10\na,tip,1e5,1,2,3,4,5,10\n", 3, "t", "span at most 36000 s"),
-        ("a,tip,0,1,2,3,4,5,10\n\na,tip,1,1,2,3,4,5,10\n", 3, None, "blank line"),
-        ("a,tip,0,1,2,3,4,5,10\n,tip,1,1,2,3,4,5,10\n", 3, "trial", "empty trial"),
-    ],
-)
-def test_values_are_finite_and_physical(tmp_path, body, row, column, fragment):
-    path = write(tmp_path, HEADER + "\n" + body)
-    with pytest.raises(DataFormatError) as info:
-        read_recording(path)
-    error = info.value
-    assert (error.path, error.row, error.column) == (str(path), row, column)
-    if fragment:
-        assert fragment in str(error)
-    assert "\n" not in str(error)
 
 
 def test_spans_add_up_over_trials(tmp_path):
