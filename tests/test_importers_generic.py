@@ -111,3 +111,13 @@ def test_bad_sources_name_file_row_and_column(tmp_path, capsys):
     columns = write(tmp_path, "m.toml", '[source]\nvariable = "data"\n[joints]\nindex_pip = 3\n')
     with pytest.raises(DataFormatError, match="has 2 columns, not 3"):
         import_generic("mat", tmp_path / "g.mat", columns, tmp_path / "o.csv")
+
+
+def test_the_output_may_not_be_an_input(tmp_path, capsys):
+    columns = write(tmp_path, "map.toml", MAP)
+    source = write(tmp_path, "g.csv", "take,time_ms,IndexPIP,ThumbMCP\nA,0,-0.5,10\n")
+    for output in (source, columns):
+        argv = ["import", "csv", str(source), "--columns", str(columns), "-o", str(output)]
+        assert main(argv) == 2
+        assert "is also an input" in capsys.readouterr().err
+    assert source.read_text().startswith("take,")

@@ -52,5 +52,7 @@ COMMANDS: list[Command] = [
         "convert other gloves' recordings and data sets (west, csv, mat)",
         _import_arguments,
         _import,
+        inputs=("source_dir", "source", "columns"),
+        outputs=("output",),
     ),
 ]
