@@ -4,7 +4,7 @@ Each command is a pair: `_<name>_arguments(parser)` declares its arguments and `
 calls one library function and prints its result. Heavy imports (MuJoCo, pyserial) happen
 inside the command that needs them, so `glovesim estimate` starts fast. The families:
 estimation (calibrate, estimate, score), synthetic (synth, sense, experiment), glove (emulate,
-record, teleop), simulation (run, scenarios).
+record, teleop), simulation (run, scenarios), importing (import).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import zipfile
 from collections.abc import Iterator, Sequence
 
 from glovesim import __version__
-from glovesim.cli import estimation, glove, simulation, synthetic
+from glovesim.cli import estimation, glove, importing, simulation, synthetic
 from glovesim.cli._command import Command
 from glovesim.errors import GlovesimError
 from glovesim.outputs import check_outputs, os_error_text
@@ -30,6 +30,7 @@ COMMANDS: list[Command] = [
     *synthetic.COMMANDS,
     *glove.COMMANDS,
     *simulation.COMMANDS,
+    *importing.COMMANDS,
 ]
 
 
