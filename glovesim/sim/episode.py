@@ -15,31 +15,10 @@ steps inside a tick run inside MuJoCo (mj_step with nstep). Each tick:
   5. the checks and the metrics: a new MuJoCo warning or a NaN ends the episode as a failure
      with its reason (never an exception); the deepest hand-object contact is kept.
 
-Phases are data (`Phase`: name, duration and the callables that script it), built by
-`grasp_phases` for a scenario and `live_phases` for teleoperation:
-
-  settle   the object rests on its support; the hand waits open at the approach pose, holding
-           the glove's first frame
-  close    the glove signal closes the hand: each frame's angles become the actuator targets at
-           the frame's time (zero-order hold between frames, as a live glove would); with a
-           [hand].approach the wrist starts that far short and arrives during its last
-           approach_s (a hand that reaches while it shapes the grasp)
-  squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
-           little past contact: a position servo pushes with kp x how far its target lies
-           inside the object, so targets at the surface hold nothing)
-  release  the support goes (a held object's weld is switched off); the fingers alone hold it
-  lift     the wrist rises lift_m (10 cm) in lift_s (1 s) along a minimum-jerk profile
-  hold     the hand keeps still for hold_s (2 s)
-  live     (teleoperation) never ends: the fingers hold the last command, the wrist and the
-           object stay where the scenario puts them (a "held" object stays held)
-
-To add a phase, give `grasp_phases` one more `Phase(name, duration_s, frame=..., squeeze=...,
-drive=..., enter=...)`; to add a metric, extend `Metrics` and `Episode._measure` (every tick)
-or `Episode.result` (the end); success is judged in `judge` alone.
-
-Metrics: success; lift of the object; its slip relative to the palm from the start of the lift
-to the end; the deepest hand-object contact (from contact dist); hand-object contacts at the
-end; simulated and wall time.
+The phases are data (glovesim.sim.phases: `grasp_phases` for a scenario, `live_phases` for
+teleoperation); what is measured and how success is judged is glovesim.sim.metrics (`Metrics`,
+`judge`). To add a phase, give the schedule one more `Phase`; to add a metric, extend `Metrics`
+and `Episode._measure` (every tick) or `Episode.result` (the end).
 """
 
 from __future__ import annotations
@@ -47,20 +26,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
-from glovesim.sim.contacts import (
-    DIGITS,
-    ContactReader,
-    ContactSnapshot,
-    ferrari_canny,
-    missing_contacts,
-)
+from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
 from glovesim.sim.grip import GripController, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
@@ -70,37 +43,21 @@ from glovesim.sim.hand import (
     HandActuators,
     hand_qpos,
 )
+from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
+from glovesim.sim.phases import DISTURBANCE_DIRECTIONS as DISTURBANCE_DIRECTIONS
+
+# PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
+# was one module; so do the names the engine itself uses.
+from glovesim.sim.phases import PHASES as PHASES
+from glovesim.sim.phases import Phase, grasp_phases, live_phases
+from glovesim.sim.phases import minimum_jerk as minimum_jerk
 
 if TYPE_CHECKING:
-    from glovesim.sim.scenario import Scenario, SuccessSection
+    from glovesim.sim.scenario import Scenario
     from glovesim.sources import GloveFrames
 
-__all__ = [
-    "CONTROL_DT",
-    "LIVE_PHASE",
-    "LOG_FPS",
-    "PHASES",
-    "Episode",
-    "Metrics",
-    "Phase",
-    "RunLog",
-    "RunResult",
-    "ScenarioSetup",
-    "grasp_phases",
-    "judge",
-    "live_phases",
-    "minimum_jerk",
-]
+__all__ = ["CONTROL_DT", "LOG_FPS", "Episode", "ScenarioSetup"]
 
-PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold", "disturb")
-# The disturbance test (DexGraspNet's): gravity turned into each of these world directions in
-# turn, [success].disturbance_s each, with the hand holding still at the top of the lift.
-DISTURBANCE_DIRECTIONS: np.ndarray = np.array(
-    [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float
-)
-# The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
-_PRESS_DIRECTION_TICKS = 5
-LIVE_PHASE = "live"
 LOG_FPS = 30.0
 # Joint targets and the wrist are updated at 100 Hz, the DG5's rate.
 CONTROL_DT = 0.01
@@ -108,13 +65,9 @@ CONTROL_DT = 0.01
 INITIAL_OVERLAP_M = 0.001
 # Phase boundaries are sums of durations: a tick this close to one belongs to the next phase.
 _PHASE_EPS = 1e-9
+# The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
+_PRESS_DIRECTION_TICKS = 5
 _HAND_ROOT = "palm"
-
-
-def minimum_jerk(tau: float) -> float:
-    """The minimum-jerk profile from 0 to 1 over tau in [0, 1]: wrist reaches and lifts."""
-    tau = min(max(tau, 0.0), 1.0)
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 
 
 @dataclass
@@ -146,338 +99,6 @@ class ScenarioSetup:
         # it), as the model was built.
         self.gravity = self.model.opt.gravity.copy()
         self.eq_solref = self.model.eq_solref.copy()
-
-
-@dataclass
-class RunLog:
-    """States at a video frame rate, for pictures and videos (glovesim.sim.render).
-
-    qpos: (T, nq); reference_qpos: (T, nq) with the hand at the reference posture where the
-    source has one, else None; mocap_pos / mocap_quat: (T, nmocap, 3|4); phase: per frame."""
-
-    fps: float
-    time: np.ndarray
-    qpos: np.ndarray
-    mocap_pos: np.ndarray
-    mocap_quat: np.ndarray
-    reference_qpos: np.ndarray | None
-    phase: list[str]
-
-
-@dataclass
-class RunResult:
-    scenario: str
-    path: str | None
-    grasp: str
-    source: str
-    method: str | None
-    success: bool
-    reason: str
-    lift_m: float
-    slip_mm: float
-    max_penetration_mm: float
-    contacts: int
-    sim_time_s: float
-    wall_time_s: float
-    steps: int
-    setup_s: float = 0.0
-    timestep_s: float = 0.0
-    phase_times: dict[str, float] = field(default_factory=dict)
-    log: RunLog | None = None
-    model: mujoco.MjModel | None = None
-    # The grasp (glovesim.sim.contacts): digits touching the object at the end of the hold;
-    # the fraction of the hold's ticks with all the grasp's required contacts; the median
-    # normal force per digit during the hold, their sum, and the sum over the object's weight;
-    # the object's turn in the palm from the release to the end of the hold; how far the
-    # disturbance test moved it in the palm (NaN without the test); the Ferrari-Canny epsilon
-    # of the contacts at the end of the hold.
-    fingers_in_contact: tuple[str, ...] = ()
-    contact_fraction: float = 0.0
-    normal_force_n: dict[str, float] = field(default_factory=dict)
-    total_normal_force_n: float = 0.0
-    force_per_weight: float = math.nan
-    rotation_deg: float = math.nan
-    disturbance_mm: float = math.nan
-    epsilon: float = 0.0
-
-    @property
-    def realtime_factor(self) -> float:
-        """Simulated time over the whole wall time (setup included)."""
-        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
-
-    @property
-    def loop_realtime_factor(self) -> float:
-        """Simulated time over the wall time of the phases alone (setup excluded)."""
-        loop = self.wall_time_s - self.setup_s
-        return self.sim_time_s / loop if loop > 0 else math.inf
-
-    def to_dict(self) -> dict[str, Any]:
-        def num(value: float, digits: int) -> float | None:
-            return round(float(value), digits) if math.isfinite(value) else None
-
-        return {
-            "scenario": self.scenario,
-            "path": self.path,
-            "grasp": self.grasp,
-            "source": self.source,
-            "method": self.method,
-            "success": self.success,
-            "reason": self.reason,
-            "lift_m": num(self.lift_m, 4),
-            "slip_mm": num(self.slip_mm, 2),
-            "max_penetration_mm": num(self.max_penetration_mm, 3),
-            "contacts": self.contacts,
-            "sim_time_s": num(self.sim_time_s, 3),
-            "wall_time_s": num(self.wall_time_s, 3),
-            "realtime_factor": num(self.realtime_factor, 1),
-            "setup_s": num(self.setup_s, 3),
-            "loop_realtime_factor": num(self.loop_realtime_factor, 1),
-            "steps": self.steps,
-            "timestep_s": self.timestep_s,
-            "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
-            "fingers_in_contact": " ".join(self.fingers_in_contact),
-            "contact_fraction": num(self.contact_fraction, 3),
-            **{f"force_{digit}_n": num(self.normal_force_n.get(digit, 0.0), 3) for digit in DIGITS},
-            "total_normal_force_n": num(self.total_normal_force_n, 3),
-            "force_per_weight": num(self.force_per_weight, 2),
-            "rotation_deg": num(self.rotation_deg, 2),
-            "disturbance_mm": num(self.disturbance_mm, 2),
-            "epsilon": num(self.epsilon, 4),
-        }
-
-
-# --- phases ------------------------------------------------------------------------------------
-
-FrameRule = Callable[["Episode", float], int]
-ShareRule = Callable[["Episode", float], float]
-DriveRule = Callable[["Episode", float], None]
-EnterRule = Callable[["Episode"], None]
-
-
-@dataclass(frozen=True)
-class Phase:
-    """One stretch of an episode. Every callable gets the episode and the tick's time t (s
-    since the episode began; `episode.phase_start(name)` gives where a phase began).
-
-    frame: which glove frame's targets the fingers follow (an index into setup.targets);
-        None: they hold the last command (live).
-    squeeze: the share (0..1) of the scenario's squeeze offsets added to those targets; None
-        adds none.
-    drive: what the phase does to the world each tick besides the fingers (the wrist's mocap
-        body, forces), before the physics steps.
-    enter: once, at the first tick of the phase (or when a tick passes it)."""
-
-    name: str
-    duration_s: float
-    frame: FrameRule | None = None
-    squeeze: ShareRule | None = None
-    drive: DriveRule | None = None
-    enter: EnterRule | None = None
-
-
-def _first_frame(episode: Episode, t: float) -> int:
-    return 0
-
-
-def _glove_frame(episode: Episode, t: float) -> int:
-    """The frame due at t (zero-order hold: the latest frame whose time has come)."""
-    tc = t - episode.phase_start("close")
-    due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
-    return max(due, 0)
-
-
-def _last_frame(episode: Episode, t: float) -> int:
-    return len(episode.frame_t) - 1
-
-
-def _squeeze_ramp(episode: Episode, t: float) -> float:
-    squeeze_s = episode.scenario_phases.squeeze_s
-    if squeeze_s > 0:
-        return (t - episode.phase_start("squeeze")) / squeeze_s
-    return 1.0
-
-
-def _squeezed(episode: Episode, t: float) -> float:
-    return 1.0
-
-
-def _reach(episode: Episode, t: float) -> None:
-    """The wrist travels in from the reach's start, arriving when the squeeze begins (or, for a
-    reach before the close, when the close begins)."""
-    if not episode.reaching:
-        return
-    if episode.setup.reach_before_close:
-        settle_s = episode.phase_start("close")
-        tau = t / settle_s if settle_s > 0 else 1.0
-    else:
-        approach_s = episode.approach_s
-        reach_start = episode.phase_start("squeeze") - approach_s
-        tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
-    episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
-        1.0 - minimum_jerk(tau)
-    )
-
-
-def _at_approach_pose(episode: Episode, t: float) -> None:
-    if episode.reaching:
-        episode.data.mocap_pos[episode.mocap] = episode.mocap_start
-
-
-def _start_release(episode: Episode) -> None:
-    # Slip and rotation count from the moment the support begins to go.
-    episode.metrics.release_rel = episode.object_state()[1]
-    episode.metrics.release_quat = episode.object_quat()
-    if episode.hold_eq < 0:
-        episode.release_support()
-
-
-def _hand_over(episode: Episode, t: float) -> None:
-    """A giver lets go gradually (Mason and MacKenzie, "Grip forces when passing an object to a
-    partner", Exp. Brain Res. 163, 2005: the giver's grip decays over a few hundred ms while
-    the receiver's rises): the held object's weld softens from its time constant to 100 times
-    it over the release phase, so the object settles into the fingers' own balance (which the
-    grip loop keeps) instead of being dropped into it; the lift switches it off."""
-    if episode.hold_eq < 0 or episode.released:
-        return
-    release_s = episode.scenario_phases.release_s
-    tau = (t - episode.phase_start("release")) / release_s if release_s > 0 else 1.0
-    base = episode.hold_solref[0]
-    episode.model.eq_solref[episode.hold_eq, 0] = base * 100.0 ** min(max(tau, 0.0), 1.0)
-
-
-def _start_lift(episode: Episode) -> None:
-    episode.release_support()
-    episode.metrics.mark_lift_start(episode.object_state())
-
-
-def _lift(episode: Episode, t: float) -> None:
-    """The wrist rises lift_m along a minimum-jerk profile (and stays up after it)."""
-    phases = episode.scenario_phases
-    rise = phases.lift_m * minimum_jerk((t - episode.phase_start("lift")) / phases.lift_s)
-    episode.data.mocap_pos[episode.mocap] = episode.mocap_start + np.array([0.0, 0.0, rise])
-
-
-def _start_disturbance(episode: Episode) -> None:
-    """The end of the hold: the state the disturbance is measured from, the grasp's quality."""
-    episode.metrics.mark_end_of_hold(episode)
-
-
-def _disturb(episode: Episode, t: float) -> None:
-    """Gravity turned into the next of DISTURBANCE_DIRECTIONS every disturbance_s; the wrist
-    stays at the top of the lift."""
-    _lift(episode, t)
-    assert episode.scenario is not None
-    each = episode.scenario.success.disturbance_s
-    turn = min(len(DISTURBANCE_DIRECTIONS) - 1, int((t - episode.phase_start("disturb")) / each))
-    episode.model.opt.gravity[:] = episode.gravity_norm * DISTURBANCE_DIRECTIONS[turn]
-
-
-def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
-    """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
-    timing = scenario.phases
-    return (
-        Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
-        Phase("close", close_s, frame=_glove_frame, drive=_reach),
-        Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, _at_approach_pose),
-        Phase("release", timing.release_s, _last_frame, _squeezed, _hand_over, _start_release),
-        Phase("lift", timing.lift_s, _last_frame, _squeezed, _lift, _start_lift),
-        Phase("hold", timing.hold_s, _last_frame, _squeezed, _lift),
-        Phase(
-            "disturb",
-            len(DISTURBANCE_DIRECTIONS) * scenario.success.disturbance_s,
-            _last_frame,
-            _squeezed,
-            _disturb,
-            _start_disturbance,
-        ),
-    )
-
-
-def live_phases() -> tuple[Phase, ...]:
-    """Teleoperation: one phase that never ends, the fingers held at the last command."""
-    return (Phase(LIVE_PHASE, math.inf),)
-
-
-# --- metrics -----------------------------------------------------------------------------------
-
-
-@dataclass
-class Metrics:
-    """What an episode measures while it runs (Episode._measure, every tick)."""
-
-    max_penetration_m: float = 0.0
-    lift_start_pos: np.ndarray | None = None  # the object's centre when the lift began (world)
-    lift_start_rel: np.ndarray | None = None  # ... and in the palm's frame
-    release_rel: np.ndarray | None = None  # the object in the palm's frame at the release
-    release_quat: np.ndarray | None = None  # ... and its orientation there
-    hold_ticks: int = 0
-    hold_complete: int = 0  # hold ticks with every contact the grasp requires
-    hold_forces: list[list[float]] = field(default_factory=list)  # per tick, DIGITS order
-    end_of_hold: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # world, palm, quat
-    end_parts: tuple[str, ...] = ()  # the touching parts at the end of the hold
-    epsilon: float = 0.0
-    disturbance_m: float = math.nan
-
-    def mark_lift_start(self, state: tuple[np.ndarray, np.ndarray]) -> None:
-        self.lift_start_pos, self.lift_start_rel = state
-
-    def mark_end_of_hold(self, episode: Episode) -> None:
-        if self.end_of_hold is not None:
-            return
-        pos, rel = episode.object_state()
-        self.end_of_hold = (pos, rel, episode.object_quat())
-        snapshot = episode.read_contacts(geometry=True)
-        self.end_parts = tuple(sorted(snapshot.parts))
-        self.epsilon = ferrari_canny(
-            snapshot.points,
-            snapshot.normals,
-            episode.data.xipos[episode.object],
-            episode.contact_reader.friction,
-            episode.object_length,
-        )
-        self.disturbance_m = 0.0
-
-
-def judge(
-    criteria: SuccessSection,
-    *,
-    contacts: int,
-    lift_m: float,
-    slip_mm: float,
-    max_penetration_mm: float,
-    grasp: str | None = None,
-    contact_fraction: float = 1.0,
-    end_parts: Sequence[str] = (),
-    rotation_deg: float = 0.0,
-    disturbance_mm: float = math.nan,
-) -> str:
-    """Every failed criterion of a finished grasp, "; "-joined ("" when it succeeded)."""
-    problems = []
-    if contacts == 0:
-        problems.append("the object is not touching the hand")
-    if grasp is not None and contact_fraction < criteria.min_contact_fraction:
-        missing = missing_contacts(grasp, end_parts)
-        problems.append(
-            f"the grasp's contacts in {contact_fraction:.0%} of the hold "
-            f"< {criteria.min_contact_fraction:.0%}"
-            + (f" (missing at its end: {', '.join(missing)})" if missing else "")
-        )
-    if rotation_deg > criteria.max_rotation_deg:
-        problems.append(f"turned {rotation_deg:.0f} deg > {criteria.max_rotation_deg:.0f} deg")
-    if disturbance_mm > criteria.max_disturbance_mm:
-        problems.append(
-            f"the disturbance moved it {disturbance_mm:.0f} mm > "
-            f"{criteria.max_disturbance_mm:.0f} mm"
-        )
-    if lift_m < criteria.min_lift_m:
-        problems.append(f"lifted {lift_m * 100:.1f} cm < {criteria.min_lift_m * 100:.1f} cm")
-    if slip_mm > criteria.max_slip_mm:
-        problems.append(f"slipped {slip_mm:.1f} mm > {criteria.max_slip_mm:.1f} mm")
-    if max_penetration_mm > criteria.max_penetration_mm:
-        problems.append(
-            f"penetration {max_penetration_mm:.2f} mm > {criteria.max_penetration_mm:.2f} mm"
-        )
-    return "; ".join(problems)
 
 
 def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:
@@ -585,6 +206,10 @@ class Episode:
         self.hand_root_qpos = int(model.jnt_qposadr[model.body_jntadr[hand_root]])
         self.object = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
         self.hand_geom = _body_geoms(model, hand_root)
+        # The hand's bodies (the palm and its descendants), in model order: touch_forces' slots.
+        self.hand_bodies = np.unique(model.geom_bodyid[self.hand_geom])
+        self._touch_slot = np.full(model.nbody, -1, dtype=np.intp)
+        self._touch_slot[self.hand_bodies] = np.arange(len(self.hand_bodies))
         self.object_geom = (
             model.geom_bodyid == self.object if self.object >= 0 else np.zeros(model.ngeom, bool)
         )
@@ -697,7 +322,8 @@ class Episode:
         given; with a [hand].approach the wrist starts that far short of it. The engine draws
         nothing at random: randomness lives in the setup (the source's seed) and the caller."""
         model, data = self.model, self.data
-        # The disturbance test turns gravity: every episode starts with the model's own.
+        # The disturbance test turns gravity, the hand-over softens the held object's weld:
+        # every episode starts from the model as it was built.
         model.opt.gravity[:] = self.gravity
         if self.hold_solref is not None:
             model.eq_solref[self.hold_eq] = self.hold_solref
@@ -754,14 +380,30 @@ class Episode:
     def _coming_phase(self) -> Phase:
         return self.phases[self._phase_index_at(self.time_s, self._phase_index)]
 
-    def scripted_targets(self) -> np.ndarray:
-        """The joint targets (degrees) the phase's script gives the coming tick: the glove frame
-        due plus its share of the squeeze; the held command in a live phase."""
+    def due_frame(self) -> int:
+        """The glove frame the coming tick's script follows (the last one's in a live phase)."""
         phase = self._coming_phase()
-        t = self.time_s
+        return self.frame_index if phase.frame is None else phase.frame(self, self.time_s)
+
+    def scripted_targets(
+        self, targets: np.ndarray | None = None, *, t: float | None = None
+    ) -> np.ndarray:
+        """The joint targets (degrees) the phases' script gives the coming tick (or a tick at
+        time t): the glove frame due plus the phase's share of the squeeze; the held command
+        in a live phase. targets: (N, 20) angles per glove frame to script from instead of the
+        setup's (another estimate of the same frames, the reference angles), computed exactly
+        as for the setup's own."""
+        if t is None:
+            t = self.time_s
+            phase = self._coming_phase()
+        else:
+            phase = self.phases[self._phase_index_at(t, 0)]
+        return self._script(phase, t, self.targets if targets is None else targets)
+
+    def _script(self, phase: Phase, t: float, rows: np.ndarray) -> np.ndarray:
         if phase.frame is None:
             return self.command.copy()
-        base = self.targets[phase.frame(self, t)]
+        base = rows[phase.frame(self, t)]
         if self.grip is not None:
             return base + self.grip.offset_deg
         if phase.squeeze is None:
@@ -778,6 +420,19 @@ class Episode:
         if phase.squeeze is None:
             return np.zeros(len(JOINT_NAMES))
         return phase.squeeze(self, self.time_s) * self.squeeze
+
+    def set_command(self, targets_deg: np.ndarray) -> bool:
+        """Write joint targets (degrees, JOINT_NAMES order) to the actuators now, between ticks
+        (live teleoperation: a frame reaches data.ctrl as soon as it arrives). A non-finite
+        target is refused (False), the actuators keep the last command."""
+        targets = np.asarray(targets_deg, dtype=float)
+        if targets.shape != (len(JOINT_NAMES),):
+            raise ValueError(f"targets must have shape ({len(JOINT_NAMES)},), got {targets.shape}")
+        if not np.all(np.isfinite(targets)):
+            return False
+        self.command = targets.copy()
+        self.actuators.apply_vector(self.data, targets)
+        return True
 
     def _update_grip(self, phase: Phase) -> None:
         """One step of the grip force loop on the contacts the last tick left, for the coming
@@ -797,19 +452,6 @@ class Episode:
             squeezing=phase.squeeze is not None,
             self_force=self._snapshot.self_force,
         )
-
-    def set_command(self, targets_deg: np.ndarray) -> bool:
-        """Write joint targets (degrees, JOINT_NAMES order) to the actuators now, between ticks
-        (live teleoperation: a frame reaches data.ctrl as soon as it arrives). A non-finite
-        target is refused (False), the actuators keep the last command."""
-        targets = np.asarray(targets_deg, dtype=float)
-        if targets.shape != (len(JOINT_NAMES),):
-            raise ValueError(f"targets must have shape ({len(JOINT_NAMES)},), got {targets.shape}")
-        if not np.all(np.isfinite(targets)):
-            return False
-        self.command = targets.copy()
-        self.actuators.apply_vector(self.data, targets)
-        return True
 
     def release_support(self) -> None:
         """Switch off a held object's weld (once)."""
@@ -838,7 +480,7 @@ class Episode:
         if phase.frame is not None:
             self.frame_index = phase.frame(self, t)
         if targets_deg is None:
-            command = self.scripted_targets()
+            command = self._script(phase, t, self.targets)
         else:
             command = np.asarray(targets_deg, dtype=float)
             if command.shape != (len(JOINT_NAMES),):
@@ -938,6 +580,20 @@ class Episode:
         if not self.data.ncon:
             return 0
         return int(self._pair_mask().sum())
+
+    def touch_forces(self) -> np.ndarray:
+        """The object's normal contact force on each hand body now (N, `hand_bodies` order)."""
+        forces = np.zeros(len(self.hand_bodies))
+        if not self.data.ncon:
+            return forces
+        wrench = np.zeros(6)
+        geoms = self.data.contact.geom
+        for index in np.flatnonzero(self._pair_mask()):
+            mujoco.mj_contactForce(self.model, self.data, int(index), wrench)
+            g1, g2 = geoms[index]
+            hand = g1 if self.hand_geom[g1] else g2
+            forces[self._touch_slot[self.model.geom_bodyid[hand]]] += abs(wrench[0])
+        return forces
 
     def object_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The object's centre in the world, and in the palm's frame."""

@@ -36,8 +36,8 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES
-from glovesim.sim.episode import minimum_jerk
 from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
+from glovesim.sim.phases import minimum_jerk
 
 __all__ = [
     "GRASP_PADS",

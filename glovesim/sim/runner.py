@@ -19,16 +19,8 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import JOINT_NAMES
-from glovesim.sim.episode import (
-    CONTROL_DT,
-    LOG_FPS,
-    PHASES,
-    Episode,
-    RunLog,
-    RunResult,
-    ScenarioSetup,
-    minimum_jerk,
-)
+from glovesim.outputs import check_outputs
+from glovesim.sim.episode import CONTROL_DT, LOG_FPS, Episode, ScenarioSetup
 from glovesim.sim.hand import (
     HOME_POS,
     HOME_QUAT,
@@ -36,6 +28,8 @@ from glovesim.sim.hand import (
     ObjectPlacement,
     build_scene,
 )
+from glovesim.sim.metrics import RunLog, RunResult
+from glovesim.sim.phases import PHASES, minimum_jerk
 from glovesim.sim.placement import (
     WRAP_GRASPS,
     approach_directions,
@@ -312,6 +306,8 @@ def run_path(
     if render is not None and len(files) != 1:
         raise GlovesimError(f"--render takes one scenario file, {path} holds {len(files)}")
     scenarios = [load_scenario(file, allow_outside=allow_outside) for file in files]
+    if render is not None:
+        check_outputs([render], scenarios[0].input_files())
     results = [run_scenario(s, log_fps=LOG_FPS if render else None) for s in scenarios]
     if render is not None:
         render_result(results[0], render)
