@@ -26,12 +26,17 @@ def test_the_grasp_schedule_follows_the_scenario() -> None:
         "release": timing.release_s,
         "lift": timing.lift_s,
         "hold": timing.hold_s,
+        "disturb": 6 * scenario.success.disturbance_s,
     }
     by_name = {p.name: p for p in phases}
     # The glove's frames drive the close; no squeeze before the squeeze phase, all of it after.
     assert by_name["settle"].squeeze is None and by_name["close"].squeeze is None
-    assert all(by_name[n].squeeze is not None for n in ("squeeze", "release", "lift", "hold"))
-    # The support goes when the release begins, the lift is measured from its own start.
+    assert all(
+        by_name[n].squeeze is not None for n in ("squeeze", "release", "lift", "hold", "disturb")
+    )
+    # The hand-over begins with the release, the support is gone when the lift begins (and
+    # the lift is measured from its own start), the disturbance starts from the hold's end.
+    assert by_name["release"].drive is not None and by_name["disturb"].enter is not None
     assert by_name["release"].enter is not None and by_name["lift"].enter is not None
     assert all(p.frame is not None for p in phases)
 

@@ -101,8 +101,8 @@ def test_the_installed_package_runs_a_scenario_from_another_folder(
     assert version.startswith("glovesim ")
     listing = _run([str(script), "scenarios", "--json"], tmp_path).stdout
     assert {"power", "paper/power"} <= {entry["name"] for entry in json.loads(listing)}
-    result = json.loads(_run([str(script), "run", "power", "--json"], tmp_path).stdout)
-    assert result["scenario"] == "power" and result["success"] is True
+    result = json.loads(_run([str(script), "run", "precision", "--json"], tmp_path).stdout)
+    assert result["scenario"] == "precision" and result["success"] is True
     assert list(tmp_path.iterdir()) == []  # nothing written where it ran
 
 
