@@ -63,3 +63,18 @@ def test_ferrari_canny_is_zero_without_force_closure_and_grows_with_friction() -
     low = ferrari_canny(points, normals, np.zeros(3), 0.3, 0.02)
     high = ferrari_canny(points, normals, np.zeros(3), 0.8, 0.02)
     assert 0.0 < low < high
+
+
+def test_the_lateral_pinch_is_held_by_the_thumb_pad_and_the_side_of_the_index() -> None:
+    from glovesim.paths import SCENARIOS_DIR
+    from glovesim.sim.episode import Episode
+    from glovesim.sim.runner import prepare_scenario
+    from glovesim.sim.scenario import load_scenario
+
+    episode = Episode(prepare_scenario(load_scenario(SCENARIOS_DIR / "lateral.toml")), log_fps=None)
+    parts: set[str] = set()
+    while episode.tick():
+        if episode.phase == "hold":
+            parts |= episode.read_contacts().parts
+    assert {"thumb_pad", "index_side"} <= parts
+    assert missing_contacts("lateral", parts) == []

@@ -192,7 +192,9 @@ class ContactReader:
                 if digit == "thumb":
                     snapshot.parts.add("thumb_pad")
             if digit == "index" and "index_side" not in snapshot.parts:
-                radial = data.geom_xmat[g].reshape(3, 3)[:, 1]
+                # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
+                # frame has only its z axis defined (along the capsule).
+                radial = data.xmat[self.model.geom_bodyid[g]].reshape(3, 3)[:, 1]
                 if abs(float(radial @ normals[k])) >= _SIDE_COSINE:
                     snapshot.parts.add("index_side")
         if geometry:
