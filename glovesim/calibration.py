@@ -17,7 +17,14 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.data import Recording, normalised_time, read_recording, write_recording
 from glovesim.errors import CalibrationError, DataFormatError
-from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
+from glovesim.estimators import (
+    Estimator,
+    FitSettings,
+    PopulationEstimator,
+    PopulationPrior,
+    SensorRange,
+    get_estimator,
+)
 from glovesim.estimators.base import CLAMP_MODES
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS
 
@@ -37,6 +44,7 @@ __all__ = [
     "motion_anchors",
     "parse_dip_ratio",
     "save_calibration",
+    "uncertainty_column",
 ]
 
 FORMAT_NAME = "glovesim-calibration"
@@ -64,10 +72,22 @@ def fit_estimator(
     method: str = "paper",
     settings: FitSettings | None = None,
     patterns: list[str] | None = None,
+    *,
+    prior: PopulationPrior | None = None,
+    task_trials: Recording | None = None,
 ) -> Estimator:
-    """Fit the named estimator on a calibration set (trials with sensors, angles, patterns)."""
+    """Fit the named estimator on a calibration set (trials with sensors, angles, patterns).
+
+    prior and task_trials are for the population method (its pretrained prior, default the
+    shipped one; a few trials of the user's own target task)."""
     settings = settings or FitSettings()
     estimator_class = get_estimator(method)
+    if (prior is not None or task_trials is not None) and estimator_class is not (
+        PopulationEstimator
+    ):
+        raise CalibrationError(
+            f"--prior and --task-trials are for --method {PopulationEstimator.name}, not {method}"
+        )
     source = calibration_set.source or "<calibration set>"
     if calibration_set.sensors is None:
         raise CalibrationError(f"{source}: a calibration set needs the sensor columns")
@@ -90,6 +110,8 @@ def fit_estimator(
         )
     if not calibration_set.patterns():
         raise CalibrationError(f"{source}: no patterns to calibrate on")
+    if estimator_class is PopulationEstimator:
+        return PopulationEstimator.fit(calibration_set, settings, prior, task_trials)
     return estimator_class.fit(calibration_set, settings)
 
 
@@ -295,8 +317,12 @@ def calibrate_from_files(
     patterns: list[str] | None = None,
     clamp: str = "global",
     alignment: str = "trial",
+    prior: str | Path | None = None,
+    task_trials_csv: str | Path | None = None,
 ) -> CalibrationSummary:
-    """`glovesim calibrate`: read, (align), fit, save."""
+    """`glovesim calibrate`: read, (align), fit, save. `prior` (a PRIOR.json of glovesim
+    pretrain) and `task_trials_csv` (trials of the user's own target task, sensors and
+    angles) are for the population method."""
     if not math.isfinite(ridge) or ridge < 0:
         raise CalibrationError(f"--ridge must be a non-negative number, not {ridge}")
     if clamp not in CLAMP_MODES:
@@ -312,7 +338,17 @@ def calibrate_from_files(
         sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
         angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
         recording = align_by_normalised_time(sensors, angles, alignment)
-    return calibrate_and_save(recording, output, method, settings, patterns)
+    loaded_prior = None
+    if prior is not None:
+        from glovesim.pretraining import load_prior
+
+        loaded_prior = load_prior(prior)
+    task = None
+    if task_trials_csv is not None:
+        task = read_recording(task_trials_csv, require_sensors=True, require_angles=True)
+    return calibrate_and_save(
+        recording, output, method, settings, patterns, prior=loaded_prior, task_trials=task
+    )
 
 
 def calibrate_and_save(
@@ -321,9 +357,14 @@ def calibrate_and_save(
     method: str = "paper",
     settings: FitSettings | None = None,
     patterns: list[str] | None = None,
+    *,
+    prior: PopulationPrior | None = None,
+    task_trials: Recording | None = None,
 ) -> CalibrationSummary:
     """Fit on a calibration set, write the calibration file, and say what was fitted."""
-    estimator = fit_estimator(recording, method, settings, patterns)
+    estimator = fit_estimator(
+        recording, method, settings, patterns, prior=prior, task_trials=task_trials
+    )
     save_calibration(estimator, output)
     counts: dict[str, int] = {}
     for trial in recording.trials():
@@ -362,14 +403,27 @@ def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
     if recording.sensors is None:
         raise DataFormatError(recording.source, "no sensor columns to estimate from", row=1)
     result = estimator.estimate(recording.sensors)
+    uncertainty = {}
+    if result.sd is not None:
+        # sd_<joint> columns ride in `extra`, as text, the way every other column does there.
+        uncertainty = {
+            uncertainty_column(name): np.char.mod("%.3f", result.sd[:, j]).astype(object)
+            for j, name in enumerate(result.joint_names)
+        }
     return Recording(
         trial=recording.trial,
         pattern=recording.pattern,
         t=recording.t,
         angles={name: result.angles[:, j] for j, name in enumerate(result.joint_names)},
         ratios={p: result.ratios[:, k] for k, p in enumerate(result.patterns)},
+        extra=uncertainty,
         source=recording.source,
     )
+
+
+def uncertainty_column(joint: str) -> str:
+    """Column of an estimate file holding a joint's uncertainty (one sd, degrees)."""
+    return f"sd_{joint}"
 
 
 def estimate_file(

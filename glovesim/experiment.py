@@ -44,6 +44,7 @@ if TYPE_CHECKING:
 __all__ = [
     "HELD_FRACTION",
     "PHASES",
+    "PRETRAIN_OTHERS",
     "PROTOCOLS",
     "CohortSubject",
     "ExperimentError",
@@ -51,6 +52,7 @@ __all__ = [
     "reference_cohort",
     "run_cohort",
     "run_experiment",
+    "split_task_trials",
     "synthetic_cohort",
     "write_report",
 ]
@@ -351,6 +353,57 @@ def reference_cohort(
 # --- running ----------------------------------------------------------------------------------
 
 
+PRETRAIN_OTHERS = "others"
+
+
+def split_task_trials(test: Recording, per_pattern: int) -> tuple[Recording, Recording]:
+    """(task trials, the rest): the first `per_pattern` trials of each test pattern become the
+    user's own target-task trials (calibrate --task-trials); the rest are scored."""
+    chosen = np.zeros(len(test), dtype=bool)
+    taken: dict[str, int] = {}
+    for trial in test.trials():
+        if taken.get(trial.pattern, 0) < per_pattern:
+            taken[trial.pattern] = taken.get(trial.pattern, 0) + 1
+            chosen[trial.rows] = True
+    for pattern in test.patterns():
+        if not np.any(~chosen & (test.pattern == pattern)):
+            raise ExperimentError(
+                f"{test.source}: pattern '{pattern}' has no trial left to test after "
+                f"{per_pattern} task trial(s)"
+            )
+    return test.select(chosen), test.select(~chosen)
+
+
+def _population_priors(
+    cohort: Sequence[CohortSubject], pretrain_on: str | Path, seed: int
+) -> Callable[[int], Any]:
+    """The prior for subject k: pretrained on every other subject of the cohort (all their
+    trials; "others", leave one subject out), or one prior file for everyone."""
+    from glovesim.pretraining import PoolSubject, load_prior, pretrain
+
+    if str(pretrain_on) != PRETRAIN_OTHERS:
+        prior = load_prior(pretrain_on)
+        return lambda k: prior
+    if len(cohort) < 3:
+        raise ExperimentError(
+            "--pretrain-on others needs at least 3 subjects (a pool of 2 for each); give a "
+            "PRIOR.json instead"
+        )
+    cache: dict[int, Any] = {}
+
+    def prior_for(k: int) -> Any:
+        if k not in cache:
+            pool = [
+                PoolSubject(other.name, Recording.concatenate([other.calibration, other.test]))
+                for j, other in enumerate(cohort)
+                if j != k
+            ]
+            cache[k] = pretrain(pool, cohort[k].calibration.patterns(), seed=seed)
+        return cache[k]
+
+    return prior_for
+
+
 def run_cohort(
     cohort: Sequence[CohortSubject],
     methods: Sequence[str],
@@ -359,9 +412,19 @@ def run_cohort(
     settings: FitSettings | None = None,
     source: str = "",
     progress: Callable[[str], None] | None = None,
+    pretrain_on: str | Path = PRETRAIN_OTHERS,
+    task_trials: int = 0,
+    seed: int = 0,
 ) -> ExperimentResult:
-    """Fit, estimate and score every (method, protocol, subject)."""
+    """Fit, estimate and score every (method, protocol, subject).
+
+    The population method gets a prior pretrained on the other subjects (`pretrain_on`
+    "others") or from a file. With `task_trials` K, the first K trials of each test pattern
+    are taken out of the test set (every method is scored on the rest) and given to the
+    methods that take target-task trials (population)."""
     settings = settings or FitSettings()
+    if not 0 <= task_trials <= 100:
+        raise ExperimentError(f"--task-trials must be 0 to 100, not {task_trials}")
     unknown = [m for m in methods if m not in ESTIMATORS]
     if unknown:
         raise ExperimentError(
@@ -376,6 +439,15 @@ def run_cohort(
         raise ExperimentError("no subjects")
     if "cross-subject" in protocols and len(cohort) < 2:
         raise ExperimentError("the cross-subject protocol needs at least two subjects")
+    tasks: list[Recording | None] = [None] * len(cohort)
+    if task_trials:
+        split = [split_task_trials(subject.test, task_trials) for subject in cohort]
+        tasks = [task for task, _ in split]
+        cohort = [
+            CohortSubject(subject.name, subject.calibration, rest)
+            for subject, (_, rest) in zip(cohort, split, strict=True)
+        ]
+    priors = _population_priors(cohort, pretrain_on, seed) if "population" in methods else None
     grasps: list[str] = []
     for subject in cohort:
         for pattern in subject.test.patterns():
@@ -396,7 +468,13 @@ def run_cohort(
                         [other.calibration for j, other in enumerate(cohort) if j != k]
                     )
                     calibration.source = f"calibration trials of every subject but {subject.name}"
-                estimator = fit_estimator(calibration, method, settings)
+                if method == "population":
+                    assert priors is not None
+                    estimator = fit_estimator(
+                        calibration, method, settings, prior=priors(k), task_trials=tasks[k]
+                    )
+                else:
+                    estimator = fit_estimator(calibration, method, settings)
                 estimate = estimate_recording(estimator, subject.test)
                 for phase, final in PHASES.items():
                     table = score_recordings(subject.test, estimate, final)
@@ -630,6 +708,8 @@ def run_experiment(
     settings: FitSettings | None = None,
     sensor_params: SensorModelParams | None = None,
     progress: bool = True,
+    pretrain_on: str | Path = PRETRAIN_OTHERS,
+    task_trials: int = 0,
 ) -> tuple[ExperimentResult, dict[str, Path]]:
     """`glovesim experiment`: build the cohort, run it, write the report."""
     protocols = PROTOCOLS if protocol == "both" else (protocol,)
@@ -694,7 +774,15 @@ def run_experiment(
                 "test_on": list(test_on) if test_on else None,
             }
         result = run_cohort(
-            cohort, methods, protocols, settings=settings, source=source, progress=step
+            cohort,
+            methods,
+            protocols,
+            settings=settings,
+            source=source,
+            progress=step,
+            pretrain_on=pretrain_on,
+            task_trials=task_trials,
+            seed=seed,
         )
     finally:
         bar.close()
@@ -705,6 +793,8 @@ def run_experiment(
         "settings": (settings or FitSettings()).to_dict(),
         "sensor_effects": list(_sensor_params(sensor_params).active_effects()),
         "calibration_patterns": cohort[0].calibration.patterns(),
+        "pretrain_on": str(pretrain_on),
+        "task_trials": task_trials,
     }
     result.seconds = time.perf_counter() - start
     return result, write_report(result, outdir)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from glovesim.cli._command import Command
-from glovesim.cli._common import glove_arguments, note, print_json, reader_settings
+from glovesim.cli._common import glove_arguments, names, note, print_json, reader_settings
 from glovesim.errors import GlovesimError
 
 __all__ = ["COMMANDS"]
@@ -69,6 +69,18 @@ def _calibrate_arguments(parser: argparse.ArgumentParser) -> None:
         "or not at all, the paper as printed (none)",
     )
     parser.add_argument(
+        "--prior",
+        metavar="PRIOR.json",
+        help="--method population: the population prior (glovesim pretrain); default: the "
+        "prior shipped in the package, pretrained on synthetic people",
+    )
+    parser.add_argument(
+        "--task-trials",
+        metavar="FILE.csv",
+        help="--method population: a few trials of your own target task (sensors and angles), "
+        "weighted into the personal calibration",
+    )
+    parser.add_argument(
         "--align",
         choices=("trial", "motion"),
         default="trial",
@@ -129,6 +141,76 @@ def _calibrate(args: argparse.Namespace) -> int:
         patterns=patterns,
         clamp=args.clamp,
         alignment=args.align,
+        prior=args.prior,
+        task_trials_csv=args.task_trials,
+    )
+    for line in summary.lines():
+        print(line)
+    return 0
+
+
+# --- pretrain -----------------------------------------------------------------------------
+
+
+def _pretrain_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "recordings",
+        nargs="+",
+        metavar="RECORDING.csv",
+        help="recordings of many people with sensors and angles (one person per file, or "
+        "--split-subjects)",
+    )
+    parser.add_argument("-o", "--output", required=True, metavar="PRIOR.json")
+    parser.add_argument(
+        "--sense",
+        action="store_true",
+        help="the recordings carry angles only: put the DG5 model on them first (one glove "
+        "per person, as glovesim sense)",
+    )
+    parser.add_argument(
+        "--calibrate-on",
+        default=None,
+        metavar="P1,P2,...",
+        help="the patterns each person is normalised by, the ones users will calibrate on "
+        "(default: cylindrical,spherical,tip)",
+    )
+    parser.add_argument(
+        "--split-subjects",
+        action="store_true",
+        help="a file holds several people, told apart by the trial name's prefix before the "
+        "first '_' (glovesim synth writes s01_power_1)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seeds the gloves and the fit (default 0)"
+    )
+    parser.add_argument(
+        "--components",
+        type=int,
+        default=4,
+        metavar="K",
+        help="Gaussians in the posture mixture (default 4)",
+    )
+    parser.add_argument(
+        "--blend",
+        type=float,
+        default=None,
+        metavar="B",
+        help="weight of the ridge regression against the mixture (default: chosen by leaving "
+        "people of the pool out)",
+    )
+
+
+def _pretrain(args: argparse.Namespace) -> int:
+    from glovesim.pretraining import PretrainOptions, pretrain_files
+
+    summary = pretrain_files(
+        args.recordings,
+        args.output,
+        calibrate_on=names(args.calibrate_on),
+        sense=args.sense,
+        split_subjects=args.split_subjects,
+        seed=args.seed,
+        options=PretrainOptions(components=args.components, blend=args.blend),
     )
     for line in summary.lines():
         print(line)
@@ -211,6 +293,12 @@ def _calibrate_live(args: argparse.Namespace) -> int:
 
 COMMANDS: list[Command] = [
     Command("calibrate", "fit an estimator to a calibration set", _calibrate_arguments, _calibrate),
+    Command(
+        "pretrain",
+        "fit a population prior on recordings of many people (for --method population)",
+        _pretrain_arguments,
+        _pretrain,
+    ),
     Command("estimate", "estimate joint angles from sensor values", _estimate_arguments, _estimate),
     Command("score", "joint-angle error table (the paper's Table I)", _score_arguments, _score),
 ]

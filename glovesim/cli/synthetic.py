@@ -183,6 +183,21 @@ def _experiment_arguments(parser: argparse.ArgumentParser) -> None:
         help="patterns to test (default: the five ADL grasps; with --reference, every pattern "
         "not calibrated on). A pattern in both lists has its trials split in halves",
     )
+    parser.add_argument(
+        "--pretrain-on",
+        default="others",
+        metavar="others|PRIOR.json",
+        help="the population method's prior: pretrained on every other subject of the cohort, "
+        "leave one subject out (others, default), or a prior file",
+    )
+    parser.add_argument(
+        "--task-trials",
+        type=int,
+        default=0,
+        metavar="K",
+        help="move the first K trials of each test pattern into the population method's "
+        "calibration (calibrate --task-trials); every method is scored on the rest",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sensor_model_arguments(parser)
 
@@ -203,6 +218,8 @@ def _experiment(args: argparse.Namespace) -> int:
         test_on=names(args.test_on),
         sensor_params=sensor_params_from_spec(args.sensor_model, args.without),
         progress=not args.no_progress,
+        pretrain_on=args.pretrain_on,
+        task_trials=args.task_trials,
     )
     for line in result.summary_lines():
         print(line)

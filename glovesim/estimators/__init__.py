@@ -7,15 +7,20 @@ from __future__ import annotations
 
 from glovesim.errors import CalibrationError
 from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.estimators.cubic import CubicEstimator
 from glovesim.estimators.paper import PaperEstimator
+from glovesim.estimators.population import PopulationEstimator, PopulationPrior
 from glovesim.estimators.synergy import SynergyEstimator, SynergyMixtureEstimator
 
 __all__ = [
     "ESTIMATORS",
+    "CubicEstimator",
     "Estimate",
     "Estimator",
     "FitSettings",
     "PaperEstimator",
+    "PopulationEstimator",
+    "PopulationPrior",
     "SensorRange",
     "SynergyEstimator",
     "SynergyMixtureEstimator",
@@ -26,6 +31,8 @@ ESTIMATORS: dict[str, type[Estimator]] = {
     PaperEstimator.name: PaperEstimator,
     SynergyEstimator.name: SynergyEstimator,
     SynergyMixtureEstimator.name: SynergyMixtureEstimator,
+    PopulationEstimator.name: PopulationEstimator,
+    CubicEstimator.name: CubicEstimator,
 }
 
 

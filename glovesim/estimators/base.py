@@ -106,6 +106,8 @@ class Estimate:
 
     ratios: r_p of each representative pattern, (N, P) or (P,); empty when the estimator has
     no pattern blend. clamped: whether the frame's sensors were clamped to the calibrated range.
+    sd: per-joint uncertainty (one standard deviation, degrees), shaped like angles, from the
+    estimators that know it (population); None from the others.
     """
 
     angles: np.ndarray
@@ -113,6 +115,7 @@ class Estimate:
     ratios: np.ndarray
     patterns: tuple[str, ...]
     clamped: np.ndarray
+    sd: np.ndarray | None = None
 
     def angle(self, name: str) -> np.ndarray:
         return self.angles[..., self.joint_names.index(name)]
@@ -166,6 +169,7 @@ class Estimator(ABC):
             ratios=batch.ratios[0],
             patterns=batch.patterns,
             clamped=batch.clamped[0],
+            sd=None if batch.sd is None else batch.sd[0],
         )
 
     @abstractmethod

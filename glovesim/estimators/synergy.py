@@ -49,6 +49,11 @@ import numpy as np
 from glovesim.data import Recording
 from glovesim.errors import CalibrationError
 from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.estimators.linearisation import (
+    cubic_design,
+    evaluate_linearisation,
+    fit_linearisation,
+)
 from glovesim.joints import FINGERS, JOINT_NAMES, finger_of, flexion_joints
 
 __all__ = ["SynergyEstimator", "SynergyMixtureEstimator", "SynergyOptions"]
@@ -82,27 +87,6 @@ DEFAULT_OPTIONS: SynergyOptions = {
 def _shrink(cov: np.ndarray, shrinkage: float, floor: float) -> np.ndarray:
     shrunk = (1.0 - shrinkage) * cov + shrinkage * np.diag(np.diag(cov))
     return shrunk + floor**2 * np.eye(len(cov))
-
-
-def _design(u: np.ndarray) -> np.ndarray:
-    """Columns 1, u, u^2, u^3 of a normalised sensor value."""
-    return np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)
-
-
-def _fit_linearisation(u: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
-    """Cubic (degree lowered until monotone over [0, 1]) from u to target, least squares."""
-    grid = np.linspace(-0.05, 1.05, 111)
-    for degree in (3, 2, 1):
-        design = _design(u)[:, : degree + 1]
-        scale = float(np.sum(design * design)) / design.shape[1]
-        penalty = ridge * scale * np.eye(degree + 1)
-        penalty[0, 0] = 0.0
-        coef = np.linalg.solve(design.T @ design + penalty, design.T @ target)
-        coef = np.concatenate([coef, np.zeros(3 - degree)])
-        slope = coef[1] + 2 * coef[2] * grid + 3 * coef[3] * grid**2
-        if np.all(slope >= 0) or np.all(slope <= 0):
-            return coef
-    return coef
 
 
 class SynergyEstimator(Estimator):
@@ -193,7 +177,7 @@ class SynergyEstimator(Estimator):
         for i, finger in enumerate(FINGERS):
             j2 = flexion_joints(finger)[1]
             if j2 in joints and span[i] > 0:
-                coef = _fit_linearisation(
+                coef = fit_linearisation(
                     u[:, i], angles[:, joints.index(j2)], opts["linearisation_ridge"]
                 )
                 sensed.append(j2)
@@ -201,7 +185,7 @@ class SynergyEstimator(Estimator):
                 coef = np.array([0.0, 100.0, 0.0, 0.0])
                 sensed.append(None)
             linearisation[i] = coef
-        measured = np.einsum("nik,ik->ni", _design(u), linearisation)
+        measured = np.einsum("nik,ik->ni", cubic_design(u), linearisation)
 
         # H selects the sensed joints; for a sensor without one, H is the regression of its
         # linearised value on all joints (the measurement still carries information).
@@ -290,16 +274,9 @@ class SynergyEstimator(Estimator):
             raise ValueError(f"sensors must be (N, 5), got {sensors.shape}")
         clamped, was_clamped = self.clamp(sensors)
         u = (clamped - self._low) / self._span
-        c = self.linearisation
-        inside = np.clip(u, 0.0, 1.0)
-        # Horner, elementwise: each row's numbers do not depend on the batch it came in.
-        y = ((c[:, 3] * inside + c[:, 2]) * inside + c[:, 1]) * inside + c[:, 0]
         # Beyond the calibrated range the cubic continues as its tangent: a tight power grip
-        # bends the strips further than any calibration pattern did, and a straight line is
-        # the least presumptuous continuation.
-        slope_low = c[:, 1]
-        slope_high = c[:, 1] + 2.0 * c[:, 2] + 3.0 * c[:, 3]
-        y = y + slope_low * np.minimum(u, 0.0) + slope_high * np.maximum(u - 1.0, 0.0)
+        # bends the strips further than any calibration pattern did.
+        y = evaluate_linearisation(u, self.linearisation)
         return y, was_clamped
 
     def estimate(self, sensors: np.ndarray) -> Estimate:

@@ -1,0 +1,739 @@
+"""An estimator that knows people: a population prior plus a short personal calibration.
+
+Three calibration patterns of one person cannot say what the joints without a sensor (the
+thumb's CMC and abduction, the finger MCPs and abductions) do in a grasp that person has not
+calibrated; other people can. `glovesim pretrain` fits a `PopulationPrior` on recordings of
+many people (glovesim.pretraining); `glovesim calibrate --method population` then personalises
+it from the same three patterns the paper uses, in well under a second. The pieces:
+
+- Bend linearisation, per person: each sensor is mapped onto PIP + w * MCP of its finger (the
+  thumb: MCP + w * CMC) by a monotone cubic on the calibrated range that continues as its
+  tangent beyond it (glovesim.estimators.linearisation); w, the strip's cross-talk from the
+  joint behind it, is the population's.
+- Per-person normalisation: the linearised bends and every angle are centred and scaled by the
+  person's own calibration set (bend spread floored at `bend_sd_floor_deg`, angle spread
+  widened by `angle_sd_floor_deg`), so that the population model works in units of "how far
+  into this person's calibrated range", whatever their glove unit or hand. The normalised
+  bends z are clipped to +-`feature_limit`.
+- Two population models of the normalised angles given z: a ridge regression on the degree-2
+  features of z (1, z_a, z_a z_b: 21), and a Gaussian-mixture posture prior conditioned on z
+  with the minimum-variance update of Bianchi, Salaris and Bicchi (IJRR 32(4), 2013), z
+  modelled as H a + b + noise: per component k, a_k = mu_k + P_k H^T (H P_k H^T + R)^-1
+  (z - H mu_k - b), weighted by the likelihood of z under the component. The estimate is
+  `blend * ridge + (1 - blend) * mixture`; `blend` is chosen when pretraining by leaving pool
+  subjects out.
+- The joints a sensor determines (PIP and DIP, the thumb's MCP and IP) come from the person's
+  own cubic in that sensor (glovesim.estimators.cubic): there the person's own data beat any
+  prior. Every other joint comes from the prior, de-normalised with the person's statistics.
+- Uncertainty: per joint, the prior's posterior standard deviation (the mixture's spread given
+  z, so it grows when the sensors say little) for the prior's joints, the residual of the
+  person's cubic for the sensed ones; `Estimate.sd`, the sd_<joint> columns of an estimate.
+- Task trials (`calibrate --task-trials`): a few trials of the person's own target task refit
+  the personal part on the calibration and task trials together (the sensed joints' cubics)
+  and fit an affine correction of the prior's joints in z, shrunk toward none.
+
+Speed: everything but the softmax over components is linear in 36 features of the sensors (the
+21 degree-2 features of z, u, u^2, u^3 of each clamped sensor), so a batch is one matrix product
+per chunk and a frame a handful of small numpy calls.
+
+This module imports neither MuJoCo nor pyserial.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from glovesim.data import Recording
+from glovesim.errors import CalibrationError
+from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.estimators.cubic import fit_own_sensor_cubics, own_sensor_index
+from glovesim.estimators.linearisation import evaluate_linearisation, fit_linearisation
+from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+
+__all__ = [
+    "PERSONAL_OPTIONS",
+    "Personalisation",
+    "PopulationEstimator",
+    "PopulationPrior",
+    "evaluate_cubics",
+    "is_sensed",
+    "personal_cubics",
+    "personalise",
+    "population_normalised",
+    "quadratic_features",
+]
+
+_N = len(FINGERS)
+# (a, b) of the degree-2 features z_a z_b, a <= b, after the constant and the five z_a.
+_PAIRS = [(a, b) for a in range(_N) for b in range(a, _N)]
+_PAIR_A = np.array([a for a, _ in _PAIRS])
+_PAIR_B = np.array([b for _, b in _PAIRS])
+N_QUADRATIC = 1 + _N + len(_PAIRS)  # 21
+_N_FEATURES = N_QUADRATIC + 3 * _N  # + u, u^2, u^3 of each sensor, for the sensed joints
+_BATCH_CHUNK = 4096
+
+# How a person's calibration set is normalised; stored in the prior, so that pretraining and
+# calibration normalise alike. Chosen on the West recordings (docs/experiment.md says how).
+PERSONAL_OPTIONS: dict[str, float] = {
+    # sensors are clamped this fraction of the calibrated range beyond it (linear beyond)
+    "extrapolation_margin": 0.5,
+    # floor of a linearised bend's spread: a strip that barely moved in calibration (the thumb)
+    # must not turn small excursions into huge normalised values
+    "bend_sd_floor_deg": 8.0,
+    # an angle's scale is sqrt(variance + floor^2): a joint that did not move still has a scale
+    "angle_sd_floor_deg": 3.0,
+    # normalised bends are clipped to +- this (the degree-2 features must not extrapolate)
+    "feature_limit": 4.0,
+    # ridge on the linearisation's cubic coefficients, relative to the data scale
+    "linearisation_ridge": 1e-6,
+    # task trials: ridge of the affine correction of the prior's joints, per sample
+    "task_ridge": 1.0,
+    # task trials: weight of a task sample relative to a calibration sample
+    "task_weight": 4.0,
+}
+
+
+def is_sensed(joint: str) -> bool:
+    """A joint the finger's own sensor determines: j2 under the strip and j1 beyond it."""
+    finger = joint.split("_", 1)[0]
+    return joint in flexion_joints(finger)[:2]
+
+
+def quadratic_features(z: np.ndarray) -> np.ndarray:
+    """(N, 21): 1, z_a, z_a z_b (a <= b) of normalised bends (N, 5)."""
+    return np.concatenate([np.ones((len(z), 1)), z, z[:, _PAIR_A] * z[:, _PAIR_B]], axis=1)
+
+
+def _array(payload: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        value = np.asarray(payload[key], dtype=float)
+    except KeyError:
+        raise CalibrationError(f"missing '{key}'") from None
+    except (TypeError, ValueError) as error:
+        raise CalibrationError(f"'{key}': not an array of numbers ({error})") from None
+    if value.shape != shape:
+        raise CalibrationError(f"'{key}': shape {value.shape}, expected {shape}")
+    if not np.all(np.isfinite(value)):
+        raise CalibrationError(f"'{key}': not finite")
+    return value
+
+
+@dataclass(frozen=True)
+class PopulationPrior:
+    """What a pool of people says about hands, in each person's normalised units.
+
+    joint_names: the joints it estimates (every pool recording carried them).
+    calibration_patterns: the patterns each person's normalisation is computed on; a user's
+        calibration set must contain them.
+    crosstalk: (5,) w of each strip's target PIP + w * MCP (thumb: MCP + w * CMC).
+    ridge: (21, J) the ridge regression of normalised angles on quadratic_features(z).
+    blend: weight of the ridge regression against the mixture.
+    personal_weight: share of the person's own cubic in the joints the prior estimates.
+    weights (K,), means (K, J), covariances (K, J, J): the Gaussian-mixture posture prior.
+    measurement (5, J), measurement_offset (5,), noise (5, 5): z = H a + b + noise.
+    options: PERSONAL_OPTIONS as pretrained. pool: provenance (subjects, samples, seed, ...).
+    """
+
+    joint_names: tuple[str, ...]
+    calibration_patterns: tuple[str, ...]
+    crosstalk: np.ndarray
+    ridge: np.ndarray
+    blend: float
+    personal_weight: float
+    weights: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+    measurement: np.ndarray
+    measurement_offset: np.ndarray
+    noise: np.ndarray
+    options: dict[str, float] = field(default_factory=lambda: dict(PERSONAL_OPTIONS))
+    pool: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "joint_names": list(self.joint_names),
+            "calibration_patterns": list(self.calibration_patterns),
+            "options": dict(self.options),
+            "crosstalk": self.crosstalk.tolist(),
+            "ridge": self.ridge.tolist(),
+            "blend": self.blend,
+            "personal_weight": self.personal_weight,
+            "weights": self.weights.tolist(),
+            "means": self.means.tolist(),
+            "covariances": self.covariances.tolist(),
+            "measurement": self.measurement.tolist(),
+            "measurement_offset": self.measurement_offset.tolist(),
+            "noise": self.noise.tolist(),
+            "pool": self.pool,
+        }
+
+    @classmethod
+    def from_dict(cls, payload: dict[str, Any]) -> PopulationPrior:
+        """Validate and rebuild; any defect raises a CalibrationError naming the field."""
+        if not isinstance(payload, dict):
+            raise CalibrationError("the prior is not a JSON object")
+        try:
+            joints = tuple(str(j) for j in payload["joint_names"])
+            patterns = tuple(str(p) for p in payload["calibration_patterns"])
+            raw_options = payload["options"]
+            blend = float(payload["blend"])
+            personal_weight = float(payload["personal_weight"])
+            k = len(payload["weights"])
+        except KeyError as error:
+            raise CalibrationError(f"missing {error}") from None
+        except (TypeError, ValueError) as error:
+            raise CalibrationError(f"malformed field ({error})") from None
+        unknown = [j for j in joints if j not in JOINT_NAMES]
+        if unknown or not joints or len(set(joints)) != len(joints):
+            raise CalibrationError(
+                f"'joint_names': unknown or repeated joint(s) {', '.join(unknown) or joints}"
+            )
+        if not patterns:
+            raise CalibrationError("'calibration_patterns': empty")
+        if not isinstance(raw_options, dict) or set(raw_options) != set(PERSONAL_OPTIONS):
+            raise CalibrationError(f"'options': expected the keys {', '.join(PERSONAL_OPTIONS)}")
+        options = {}
+        for key, value in raw_options.items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise CalibrationError(f"'options': {key} is not a number")
+            if not math.isfinite(value) or value < 0:
+                raise CalibrationError(f"'options': {key} must be a finite number >= 0")
+            options[key] = float(value)
+        for key, value in (("blend", blend), ("personal_weight", personal_weight)):
+            if not 0.0 <= value <= 1.0:
+                raise CalibrationError(f"'{key}' must lie in [0, 1], not {value}")
+        if not 1 <= k <= 64:
+            raise CalibrationError(f"'weights': {k} components; 1 to 64 are allowed")
+        j = len(joints)
+        weights = _array(payload, "weights", (k,))
+        if np.any(weights <= 0) or abs(weights.sum() - 1.0) > 1e-6:
+            raise CalibrationError("'weights' must be positive and sum to 1")
+        covariances = _array(payload, "covariances", (k, j, j))
+        for c in range(k):
+            _check_covariance(covariances[c], f"covariances[{c}]")
+        noise = _array(payload, "noise", (_N, _N))
+        _check_covariance(noise, "noise")
+        pool = payload.get("pool", {})
+        if not isinstance(pool, dict):
+            raise CalibrationError("'pool' must be an object")
+        return cls(
+            joint_names=joints,
+            calibration_patterns=patterns,
+            crosstalk=_array(payload, "crosstalk", (_N,)),
+            ridge=_array(payload, "ridge", (N_QUADRATIC, j)),
+            blend=blend,
+            personal_weight=personal_weight,
+            weights=weights,
+            means=_array(payload, "means", (k, j)),
+            covariances=covariances,
+            measurement=_array(payload, "measurement", (_N, j)),
+            measurement_offset=_array(payload, "measurement_offset", (_N,)),
+            noise=noise,
+            options=options,
+            pool=pool,
+        )
+
+
+def _check_covariance(matrix: np.ndarray, name: str) -> None:
+    if not np.allclose(matrix, matrix.T, rtol=1e-9, atol=1e-9):
+        raise CalibrationError(f"'{name}' is not symmetric")
+    try:
+        np.linalg.cholesky(matrix)
+    except np.linalg.LinAlgError:
+        raise CalibrationError(f"'{name}' is not positive definite") from None
+
+
+# --- the personal part ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Personalisation:
+    """One person's linearisation and normalisation, from their calibration set.
+
+    sensor_range: the calibrated range (margin: the extrapolation margin). linearisation:
+    (5, 4) cubic coefficients on u. bend_mean, bend_sd (5,); angle_mean, angle_sd (J,)."""
+
+    sensor_range: SensorRange
+    linearisation: np.ndarray
+    bend_mean: np.ndarray
+    bend_sd: np.ndarray
+    angle_mean: np.ndarray
+    angle_sd: np.ndarray
+    feature_limit: float
+
+    @property
+    def span(self) -> np.ndarray:
+        span = self.sensor_range.high - self.sensor_range.low
+        return np.where(span > 0, span, 1.0)
+
+    def normalised_sensors(self, sensors: np.ndarray) -> np.ndarray:
+        """u = (s - low) / span of sensors clamped to the range plus the extrapolation margin."""
+        clamped = np.clip(sensors, self.sensor_range.clamp_low, self.sensor_range.clamp_high)
+        return (clamped - self.sensor_range.low) / self.span
+
+    def features(self, sensors: np.ndarray) -> np.ndarray:
+        """The normalised bends z (N, 5) of raw sensors (N, 5)."""
+        y = evaluate_linearisation(self.normalised_sensors(sensors), self.linearisation)
+        z = (y - self.bend_mean) / self.bend_sd
+        return np.clip(z, -self.feature_limit, self.feature_limit)
+
+    def normalise_angles(self, angles: np.ndarray) -> np.ndarray:
+        return (angles - self.angle_mean) / self.angle_sd
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "sensor_range": self.sensor_range.to_dict(),
+            "linearisation": self.linearisation.tolist(),
+            "bend_mean": self.bend_mean.tolist(),
+            "bend_sd": self.bend_sd.tolist(),
+            "angle_mean": self.angle_mean.tolist(),
+            "angle_sd": self.angle_sd.tolist(),
+            "feature_limit": self.feature_limit,
+        }
+
+    @classmethod
+    def from_dict(cls, payload: dict[str, Any], joints: int) -> Personalisation:
+        try:
+            sensor_range = SensorRange.from_dict(payload["sensor_range"])
+            limit = float(payload["feature_limit"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise CalibrationError(f"malformed personalisation ({error})") from None
+        if sensor_range.low.shape != (_N,) or sensor_range.high.shape != (_N,):
+            raise CalibrationError("malformed personalisation: 'sensor_range' needs 5 values")
+        bend_sd = _array(payload, "bend_sd", (_N,))
+        angle_sd = _array(payload, "angle_sd", (joints,))
+        if np.any(bend_sd <= 0) or np.any(angle_sd <= 0) or not limit > 0:
+            raise CalibrationError("malformed personalisation: spreads must be positive")
+        return cls(
+            sensor_range=sensor_range,
+            linearisation=_array(payload, "linearisation", (_N, 4)),
+            bend_mean=_array(payload, "bend_mean", (_N,)),
+            bend_sd=bend_sd,
+            angle_mean=_array(payload, "angle_mean", (joints,)),
+            angle_sd=angle_sd,
+            feature_limit=limit,
+        )
+
+
+def personalise(
+    sensors: np.ndarray,
+    angles: np.ndarray,
+    joints: tuple[str, ...],
+    crosstalk: np.ndarray,
+    options: dict[str, float],
+) -> Personalisation:
+    """A person's linearisation and normalisation from their calibration samples (sensors
+    (N, 5), angles (N, J) in `joints` order, every value finite). The one mechanism used both
+    for pool subjects when pretraining and for a user when calibrating."""
+    sensor_range = SensorRange.of(sensors, options["extrapolation_margin"])
+    span = sensor_range.high - sensor_range.low
+    u = (sensors - sensor_range.low) / np.where(span > 0, span, 1.0)
+    linearisation = np.zeros((_N, 4))
+    for i, finger in enumerate(FINGERS):
+        _, j2, j3 = flexion_joints(finger)
+        if j2 not in joints or span[i] <= 0:
+            linearisation[i] = [0.0, 100.0, 0.0, 0.0]  # the sensor on a 0..100 scale
+            continue
+        target = angles[:, joints.index(j2)]
+        if j3 in joints:
+            target = target + crosstalk[i] * angles[:, joints.index(j3)]
+        linearisation[i] = fit_linearisation(u[:, i], target, options["linearisation_ridge"])
+    y = evaluate_linearisation(u, linearisation)
+    return Personalisation(
+        sensor_range=sensor_range,
+        linearisation=linearisation,
+        bend_mean=y.mean(axis=0),
+        bend_sd=np.maximum(y.std(axis=0), options["bend_sd_floor_deg"]),
+        angle_mean=angles.mean(axis=0),
+        angle_sd=np.sqrt(angles.var(axis=0) + options["angle_sd_floor_deg"] ** 2),
+        feature_limit=options["feature_limit"],
+    )
+
+
+# --- the estimator ----------------------------------------------------------------------------
+
+
+class PopulationEstimator(Estimator):
+    """A population prior (pretrained on many people) personalised by one calibration set."""
+
+    name: ClassVar[str] = "population"
+    summary: ClassVar[str] = (
+        "a prior pretrained on many people, personalised from the calibration set "
+        "(glovesim pretrain; --prior)"
+    )
+
+    def __init__(
+        self,
+        joint_names: tuple[str, ...],
+        patterns: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+        *,
+        prior: PopulationPrior,
+        personal: Personalisation,
+        cubics: np.ndarray,
+        cubic_sd: np.ndarray,
+        correction: np.ndarray,
+        task_samples: int = 0,
+    ) -> None:
+        super().__init__(joint_names, patterns, sensor_range, settings)
+        self.prior = prior
+        self.personal = personal
+        self.cubics = np.asarray(cubics, dtype=float)  # (J, 4) in the 5 %-clamped own sensor
+        self.cubic_sd = np.asarray(cubic_sd, dtype=float)  # (J,) their residuals
+        self.correction = np.asarray(correction, dtype=float)  # (6, J_prior) affine in [1, z]
+        self.task_samples = int(task_samples)
+        self._compile()
+
+    # --- fitting ------------------------------------------------------------------------------
+
+    @classmethod
+    def fit(
+        cls,
+        calibration_set: Recording,
+        settings: FitSettings,
+        prior: PopulationPrior | None = None,
+        task_trials: Recording | None = None,
+    ) -> PopulationEstimator:
+        if prior is None:
+            from glovesim.pretraining import shipped_prior
+
+            prior = shipped_prior()
+        source = calibration_set.source or "the calibration set"
+        joints = prior.joint_names
+        _check_joint_set(calibration_set, joints, source)
+        missing = [p for p in prior.calibration_patterns if p not in calibration_set.patterns()]
+        if missing:
+            raise CalibrationError(
+                f"{source}: no trials of pattern(s) {', '.join(missing)}; the prior normalises "
+                f"each person by {', '.join(prior.calibration_patterns)} "
+                f"(the file has: {', '.join(calibration_set.patterns()) or 'none'})"
+            )
+        rows = np.isin(calibration_set.pattern, prior.calibration_patterns)
+        sensors, angles = _complete_samples(calibration_set.select(rows), joints, source)
+        personal = personalise(sensors, angles, joints, prior.crosstalk, prior.options)
+        if task_trials is not None:
+            task_source = task_trials.source or "the task trials"
+            _check_joint_set(task_trials, joints, task_source)
+            task_sensors, task_angles = _complete_samples(task_trials, joints, task_source)
+        else:
+            task_sensors = np.zeros((0, _N))
+            task_angles = np.zeros((0, len(joints)))
+        # The person's own cubics, fitted on everything of theirs (calibration and task
+        # trials) over the calibrated range of the calibration set: all of the sensed joints,
+        # a share (the prior's personal_weight) of the others.
+        cubic_range = SensorRange.of(sensors, settings.clamp_margin)
+        all_sensors = np.vstack([sensors, task_sensors])
+        all_angles = np.vstack([angles, task_angles])
+        cubics = personal_cubics(all_sensors, all_angles, joints, cubic_range)
+        fitted = evaluate_cubics(all_sensors, cubics, joints, cubic_range)
+        cubic_sd = np.sqrt(np.mean((fitted - all_angles) ** 2, axis=0))
+        correction = np.zeros((1 + _N, len(joints)))
+        if len(task_sensors):
+            correction = _task_correction(
+                prior, personal, sensors, angles, task_sensors, task_angles
+            )
+        return cls(
+            joints,
+            tuple(prior.calibration_patterns),
+            personal.sensor_range,
+            settings,
+            prior=prior,
+            personal=personal,
+            cubics=cubics,
+            cubic_sd=np.maximum(cubic_sd, 1e-6),
+            correction=correction,
+            task_samples=len(task_sensors),
+        )
+
+    # --- the fast form ------------------------------------------------------------------------
+
+    def _compile(self) -> None:
+        """One matrix W (rows: K log-likelihoods, K x J component means, J ridge rows, J
+        personal cubics) on the 36 features g = [1, z, z_a z_b, u, u^2, u^3]."""
+        prior, personal = self.prior, self.personal
+        joints = self.joint_names
+        k, j = len(prior.weights), len(joints)
+        sensed = np.array([is_sensed(name) for name in joints])
+        self._sensed = np.flatnonzero(sensed)
+        self._free = np.flatnonzero(~sensed)
+        h, b, r = prior.measurement, prior.measurement_offset, prior.noise
+        scale, offset = personal.angle_sd, personal.angle_mean
+        weights = np.zeros((k + k * j + 2 * j, _N_FEATURES))
+        posterior_var = np.empty((k, j))
+        for c in range(k):
+            p = prior.covariances[c]
+            innovation = h @ p @ h.T + r
+            precision = np.linalg.inv(innovation)
+            precision = 0.5 * (precision + precision.T)
+            gain = p @ h.T @ precision  # (J, 5)
+            centre = h @ prior.means[c] + b
+            # log L_k = log w_k - 1/2 log det S_k - 1/2 (z - c)^T Q (z - c), in the features.
+            row = weights[c]
+            row[0] = (
+                math.log(prior.weights[c])
+                - 0.5 * np.linalg.slogdet(innovation)[1]
+                - 0.5 * centre @ precision @ centre
+            )
+            row[1 : 1 + _N] = precision @ centre
+            row[1 + _N : N_QUADRATIC] = (
+                -0.5 * np.where(_PAIR_A == _PAIR_B, 1.0, 2.0) * precision[_PAIR_A, _PAIR_B]
+            )
+            # a_k = mu_k + G (z - c), in the person's degrees.
+            block = weights[k + c * j : k + (c + 1) * j]
+            block[:, 0] = offset + scale * (prior.means[c] - gain @ centre)
+            block[:, 1 : 1 + _N] = scale[:, None] * gain
+            posterior_var[c] = np.diag(p - gain @ h @ p) * scale**2
+        # Ridge rows. The task correction (affine in z) is added to the ridge and to every
+        # component: the ratios sum to one, so the blend carries it through unchanged.
+        ridge_rows = weights[k + k * j : k + k * j + j]
+        ridge_rows[:, :N_QUADRATIC] = scale[:, None] * prior.ridge.T
+        ridge_rows[:, 0] += offset
+        correction = scale[:, None] * self.correction.T  # (J, 6)
+        for start in [*(k + c * j for c in range(k)), k + k * j]:
+            weights[start : start + j, : 1 + _N] += correction
+        # The person's cubics in the 5 %-clamped own sensor.
+        cubic_rows = weights[k + k * j + j :]
+        own = own_sensor_index(joints)
+        for row_index, (i, coef) in enumerate(zip(own, self.cubics, strict=True)):
+            cubic_rows[row_index, 0] = coef[0]
+            for power in range(1, 4):
+                cubic_rows[row_index, N_QUADRATIC + (power - 1) * _N + i] = coef[power]
+        self._weights = np.ascontiguousarray(weights)
+        self._k, self._j = k, j
+        self._posterior_var = posterior_var[:, self._free]
+        self._cubic_range = SensorRange(
+            self.personal.sensor_range.low,
+            self.personal.sensor_range.high,
+            self.settings.clamp_margin,
+        )
+        self._blend = prior.blend
+        self._personal_weight = prior.personal_weight
+        self._g = np.empty(_N_FEATURES)
+        self._g[0] = 1.0
+
+    def _features(self, sensors: np.ndarray) -> np.ndarray:
+        """g (N, 36) of raw sensors (N, 5)."""
+        z = self.personal.features(sensors)
+        u = _cubic_input(sensors, self._cubic_range)
+        u2 = u * u
+        return np.concatenate([quadratic_features(z), u, u2, u2 * u], axis=1)
+
+    def _combine(self, out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Angles and sds (N, J) from the rows of W @ g, (N, rows)."""
+        k, j = self._k, self._j
+        log_l = out[:, :k]
+        r = np.exp(log_l - log_l.max(axis=1, keepdims=True))
+        r /= r.sum(axis=1, keepdims=True)
+        components = out[:, k : k + k * j].reshape(-1, k, j)
+        mixture = np.einsum("nk,nkj->nj", r, components)
+        ridge = out[:, k + k * j : k + k * j + j]
+        cubic = out[:, k + k * j + j :]
+        population = self._blend * ridge + (1.0 - self._blend) * mixture
+        angles = (1.0 - self._personal_weight) * population + self._personal_weight * cubic
+        free = self._free
+        spread = np.einsum("nk,nkj->nj", r, components[:, :, free] ** 2 + self._posterior_var)
+        sd = np.empty_like(angles)
+        sd[:, free] = np.sqrt(np.maximum(spread - mixture[:, free] ** 2, 0.0))
+        angles[:, self._sensed] = cubic[:, self._sensed]
+        sd[:, self._sensed] = self.cubic_sd[self._sensed]
+        return angles, sd
+
+    def estimate(self, sensors: np.ndarray) -> Estimate:
+        sensors = np.asarray(sensors, dtype=float)
+        if sensors.ndim != 2 or sensors.shape[1] != _N:
+            raise ValueError(f"sensors must be (N, 5), not {sensors.shape}")
+        n = len(sensors)
+        angles = np.empty((n, self._j))
+        sd = np.empty((n, self._j))
+        for start in range(0, n, _BATCH_CHUNK):
+            stop = min(start + _BATCH_CHUNK, n)
+            out = self._features(sensors[start:stop]) @ self._weights.T
+            angles[start:stop], sd[start:stop] = self._combine(out)
+        _, clamped = self.clamp(sensors)
+        return Estimate(angles, self.joint_names, np.zeros((n, 0)), (), clamped, sd)
+
+    def estimate_frame(self, sensors: np.ndarray) -> Estimate:
+        result = self.estimate(np.asarray(sensors, dtype=float).reshape(1, _N))
+        return Estimate(
+            result.angles[0],
+            self.joint_names,
+            result.ratios[0],
+            (),
+            result.clamped[0],
+            result.sd[0],
+        )
+
+    # --- persistence --------------------------------------------------------------------------
+
+    def parameters(self) -> dict[str, Any]:
+        return {
+            "prior": self.prior.to_dict(),
+            "personal": self.personal.to_dict(),
+            "cubics": self.cubics.tolist(),
+            "cubic_sd": self.cubic_sd.tolist(),
+            "correction": self.correction.tolist(),
+            "task_samples": self.task_samples,
+        }
+
+    @classmethod
+    def from_parameters(
+        cls,
+        parameters: dict[str, Any],
+        joint_names: tuple[str, ...],
+        patterns: tuple[str, ...],
+        sensor_range: SensorRange,
+        settings: FitSettings,
+    ) -> PopulationEstimator:
+        if not isinstance(parameters, dict) or "prior" not in parameters:
+            raise CalibrationError("malformed population parameters: no 'prior'")
+        try:
+            prior = PopulationPrior.from_dict(parameters["prior"])
+        except CalibrationError as error:
+            raise CalibrationError(f"malformed population prior: {error}") from None
+        if tuple(joint_names) != prior.joint_names:
+            raise CalibrationError("'joint_names' differ from the embedded prior's")
+        j = len(joint_names)
+        try:
+            personal = Personalisation.from_dict(parameters["personal"], len(joint_names))
+            cubics = _array(parameters, "cubics", (j, 4))
+            cubic_sd = _array(parameters, "cubic_sd", (j,))
+            correction = _array(parameters, "correction", (1 + _N, len(joint_names)))
+            task_samples = int(parameters.get("task_samples", 0))
+        except KeyError as error:
+            raise CalibrationError(f"malformed population parameters: missing {error}") from None
+        except (TypeError, ValueError) as error:
+            raise CalibrationError(f"malformed population parameters: {error}") from None
+        return cls(
+            tuple(joint_names),
+            tuple(patterns),
+            personal.sensor_range,
+            settings,
+            prior=prior,
+            personal=personal,
+            cubics=cubics,
+            cubic_sd=cubic_sd,
+            correction=correction,
+            task_samples=task_samples,
+        )
+
+    def diagnostics(self) -> list[str]:
+        pool = self.prior.pool
+        notes = [
+            f"prior: {pool.get('subjects', '?')} people, {len(self.prior.weights)} posture "
+            f"components, blend {self.prior.blend:.2f} (ridge) / {1 - self.prior.blend:.2f} "
+            "(mixture)"
+        ]
+        if self.task_samples:
+            notes.append(f"{self.task_samples} task-trial samples weighted into the calibration")
+        return notes
+
+
+def personal_cubics(
+    sensors: np.ndarray, angles: np.ndarray, joints: tuple[str, ...], cubic_range: SensorRange
+) -> np.ndarray:
+    """(J, 4): each joint's least-squares cubic in its own sensor over `cubic_range`."""
+    return fit_own_sensor_cubics(_cubic_input(sensors, cubic_range), angles, joints)
+
+
+def evaluate_cubics(
+    sensors: np.ndarray, cubics: np.ndarray, joints: tuple[str, ...], cubic_range: SensorRange
+) -> np.ndarray:
+    """(N, J): the personal cubics at raw sensors (clamped to the range plus its margin)."""
+    u = _cubic_input(sensors, cubic_range)[:, own_sensor_index(joints)]
+    return ((cubics[:, 3] * u + cubics[:, 2]) * u + cubics[:, 1]) * u + cubics[:, 0]
+
+
+def _cubic_input(sensors: np.ndarray, sensor_range: SensorRange) -> np.ndarray:
+    """u of sensors clamped to the calibrated range plus the settings' margin (the cubics')."""
+    width = sensor_range.high - sensor_range.low
+    clamped = np.clip(sensors, sensor_range.clamp_low, sensor_range.clamp_high)
+    return (clamped - sensor_range.low) / np.where(width > 0, width, 1.0)
+
+
+def _check_joint_set(recording: Recording, joints: tuple[str, ...], source: str) -> None:
+    present = tuple(j for j in JOINT_NAMES if j in recording.angles)
+    if set(present) != set(joints):
+        lacking = [j for j in joints if j not in present]
+        extra = [j for j in present if j not in joints]
+        detail = "; ".join(
+            part
+            for part in (
+                f"lacks {', '.join(lacking)}" if lacking else "",
+                f"has {', '.join(extra)} the prior does not estimate" if extra else "",
+            )
+            if part
+        )
+        raise CalibrationError(
+            f"{source}: its angle columns differ from the prior's joint set ({detail}); "
+            "pretrain a prior on recordings with the same joints"
+        )
+
+
+def _complete_samples(
+    recording: Recording, joints: tuple[str, ...], source: str
+) -> tuple[np.ndarray, np.ndarray]:
+    if recording.sensors is None:
+        raise CalibrationError(f"{source}: no sensor columns")
+    angles = recording.angle_matrix(joints)
+    ok = np.isfinite(angles).all(axis=1)
+    if ok.sum() < 10:
+        raise CalibrationError(
+            f"{source}: only {int(ok.sum())} samples carry every angle of the prior; at least "
+            "10 are needed"
+        )
+    return recording.sensors[ok], angles[ok]
+
+
+def _task_correction(
+    prior: PopulationPrior,
+    personal: Personalisation,
+    sensors: np.ndarray,
+    angles: np.ndarray,
+    task_sensors: np.ndarray,
+    task_angles: np.ndarray,
+) -> np.ndarray:
+    """(6, J): an affine correction in [1, z] of the prior's normalised estimate, fitted on the
+    calibration and (weighted) task samples, ridge-shrunk toward no correction."""
+    options = prior.options
+    z = personal.features(np.vstack([sensors, task_sensors]))
+    target = personal.normalise_angles(np.vstack([angles, task_angles]))
+    predicted = population_normalised(prior, z)
+    weight = np.concatenate(
+        [np.ones(len(sensors)), np.full(len(task_sensors), options["task_weight"])]
+    )
+    design = np.column_stack([np.ones(len(z)), z])
+    gram = (design * weight[:, None]).T @ design
+    penalty = options["task_ridge"] * weight.sum() * np.eye(1 + _N)
+    return np.linalg.solve(gram + penalty, (design * weight[:, None]).T @ (target - predicted))
+
+
+def population_normalised(prior: PopulationPrior, z: np.ndarray) -> np.ndarray:
+    """The prior's estimate of normalised angles (N, J) from normalised bends z (N, 5):
+    blend * ridge + (1 - blend) * the conditioned mixture. The plain form, for fitting."""
+    ridge = quadratic_features(z) @ prior.ridge
+    if prior.blend >= 1.0:
+        return ridge
+    h, b, r = prior.measurement, prior.measurement_offset, prior.noise
+    k = len(prior.weights)
+    log_l = np.empty((len(z), k))
+    components = np.empty((k, len(z), len(prior.joint_names)))
+    for c in range(k):
+        p = prior.covariances[c]
+        innovation = h @ p @ h.T + r
+        precision = np.linalg.inv(innovation)
+        residual = z - (h @ prior.means[c] + b)
+        components[c] = prior.means[c] + residual @ (p @ h.T @ precision).T
+        log_l[:, c] = (
+            math.log(prior.weights[c])
+            - 0.5 * np.linalg.slogdet(innovation)[1]
+            - 0.5 * np.einsum("ni,ij,nj->n", residual, precision, residual)
+        )
+    w = np.exp(log_l - log_l.max(axis=1, keepdims=True))
+    w /= w.sum(axis=1, keepdims=True)
+    mixture = np.einsum("nk,knj->nj", w, components)
+    return prior.blend * ridge + (1.0 - prior.blend) * mixture
