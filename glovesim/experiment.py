@@ -439,6 +439,8 @@ def run_cohort(
         raise ExperimentError("no subjects")
     if "cross-subject" in protocols and len(cohort) < 2:
         raise ExperimentError("the cross-subject protocol needs at least two subjects")
+    # Pretrained before the task trials are taken out: they are other people's data to a pool.
+    priors = _population_priors(cohort, pretrain_on, seed) if "population" in methods else None
     tasks: list[Recording | None] = [None] * len(cohort)
     if task_trials:
         split = [split_task_trials(subject.test, task_trials) for subject in cohort]
@@ -447,7 +449,6 @@ def run_cohort(
             CohortSubject(subject.name, subject.calibration, rest)
             for subject, (_, rest) in zip(cohort, split, strict=True)
         ]
-    priors = _population_priors(cohort, pretrain_on, seed) if "population" in methods else None
     grasps: list[str] = []
     for subject in cohort:
         for pattern in subject.test.patterns():

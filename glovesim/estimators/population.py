@@ -28,9 +28,9 @@ it from the same three patterns the paper uses, in well under a second. The piec
 - Uncertainty: per joint, the prior's posterior standard deviation (the mixture's spread given
   z, so it grows when the sensors say little) for the prior's joints, the residual of the
   person's cubic for the sensed ones; `Estimate.sd`, the sd_<joint> columns of an estimate.
-- Task trials (`calibrate --task-trials`): a few trials of the person's own target task refit
-  the personal part on the calibration and task trials together (the sensed joints' cubics)
-  and fit an affine correction of the prior's joints in z, shrunk toward none.
+- Task trials (`calibrate --task-trials`): a few trials of the person's own target task fit an
+  affine correction in z of the prior's joints (weighted `task_weight` per sample against the
+  calibration samples, shrunk toward no correction by `task_ridge`).
 
 Speed: everything but the softmax over components is linear in 36 features of the sensors (the
 21 degree-2 features of z, u, u^2, u^3 of each clamped sensor), so a batch is one matrix product
@@ -90,10 +90,10 @@ PERSONAL_OPTIONS: dict[str, float] = {
     "feature_limit": 4.0,
     # ridge on the linearisation's cubic coefficients, relative to the data scale
     "linearisation_ridge": 1e-6,
-    # task trials: ridge of the affine correction of the prior's joints, per sample
-    "task_ridge": 1.0,
+    # task trials: ridge of the affine correction of the prior's joints, per unit of weight
+    "task_ridge": 0.3,
     # task trials: weight of a task sample relative to a calibration sample
-    "task_weight": 4.0,
+    "task_weight": 100.0,
 }
 
 
@@ -423,19 +423,18 @@ class PopulationEstimator(Estimator):
         else:
             task_sensors = np.zeros((0, _N))
             task_angles = np.zeros((0, len(joints)))
-        # The person's own cubics, fitted on everything of theirs (calibration and task
-        # trials) over the calibrated range of the calibration set: all of the sensed joints,
-        # a share (the prior's personal_weight) of the others.
+        # The person's own cubics over the calibrated range: all of the sensed joints, a share
+        # (the prior's personal_weight) of the others. Fitted on the calibration set only: on
+        # the West recordings, refitting them on a single task trial made one subject worse
+        # (docs/estimator.md); the task trials correct the prior's joints instead.
         cubic_range = SensorRange.of(sensors, settings.clamp_margin)
-        all_sensors = np.vstack([sensors, task_sensors])
-        all_angles = np.vstack([angles, task_angles])
-        cubics = personal_cubics(all_sensors, all_angles, joints, cubic_range)
-        fitted = evaluate_cubics(all_sensors, cubics, joints, cubic_range)
-        cubic_sd = np.sqrt(np.mean((fitted - all_angles) ** 2, axis=0))
+        cubics = personal_cubics(sensors, angles, joints, cubic_range)
+        fitted = evaluate_cubics(sensors, cubics, joints, cubic_range)
+        cubic_sd = np.sqrt(np.mean((fitted - angles) ** 2, axis=0))
         correction = np.zeros((1 + _N, len(joints)))
         if len(task_sensors):
             correction = _task_correction(
-                prior, personal, sensors, angles, task_sensors, task_angles
+                prior, personal, sensors, angles, task_sensors, task_angles, cubics, cubic_range
             )
         return cls(
             joints,
@@ -488,8 +487,9 @@ class PopulationEstimator(Estimator):
             block[:, 0] = offset + scale * (prior.means[c] - gain @ centre)
             block[:, 1 : 1 + _N] = scale[:, None] * gain
             posterior_var[c] = np.diag(p - gain @ h @ p) * scale**2
-        # Ridge rows. The task correction (affine in z) is added to the ridge and to every
-        # component: the ratios sum to one, so the blend carries it through unchanged.
+        # Ridge rows. The task correction (affine in z) is added to the ridge, to every
+        # component and to the cubics (below): the ratios and the shares sum to one, so the
+        # blends carry it through unchanged.
         ridge_rows = weights[k + k * j : k + k * j + j]
         ridge_rows[:, :N_QUADRATIC] = scale[:, None] * prior.ridge.T
         ridge_rows[:, 0] += offset
@@ -503,6 +503,7 @@ class PopulationEstimator(Estimator):
             cubic_rows[row_index, 0] = coef[0]
             for power in range(1, 4):
                 cubic_rows[row_index, N_QUADRATIC + (power - 1) * _N + i] = coef[power]
+        cubic_rows[:, : 1 + _N] += correction
         self._weights = np.ascontiguousarray(weights)
         self._k, self._j = k, j
         self._posterior_var = posterior_var[:, self._free]
@@ -696,20 +697,31 @@ def _task_correction(
     angles: np.ndarray,
     task_sensors: np.ndarray,
     task_angles: np.ndarray,
+    cubics: np.ndarray,
+    cubic_range: SensorRange,
 ) -> np.ndarray:
-    """(6, J): an affine correction in [1, z] of the prior's normalised estimate, fitted on the
-    calibration and (weighted) task samples, ridge-shrunk toward no correction."""
+    """(6, J): an affine correction in [1, z] of the normalised estimate of the prior's joints
+    (zero for the sensed ones), fitted on the calibration and (weighted) task samples,
+    ridge-shrunk toward no correction."""
     options = prior.options
-    z = personal.features(np.vstack([sensors, task_sensors]))
+    joints = prior.joint_names
+    all_sensors = np.vstack([sensors, task_sensors])
+    z = personal.features(all_sensors)
     target = personal.normalise_angles(np.vstack([angles, task_angles]))
-    predicted = population_normalised(prior, z)
+    cubic = personal.normalise_angles(evaluate_cubics(all_sensors, cubics, joints, cubic_range))
+    weight_cubic = prior.personal_weight
+    predicted = (1 - weight_cubic) * population_normalised(prior, z) + weight_cubic * cubic
     weight = np.concatenate(
         [np.ones(len(sensors)), np.full(len(task_sensors), options["task_weight"])]
     )
     design = np.column_stack([np.ones(len(z)), z])
     gram = (design * weight[:, None]).T @ design
     penalty = options["task_ridge"] * weight.sum() * np.eye(1 + _N)
-    return np.linalg.solve(gram + penalty, (design * weight[:, None]).T @ (target - predicted))
+    correction = np.linalg.solve(
+        gram + penalty, (design * weight[:, None]).T @ (target - predicted)
+    )
+    correction[:, [is_sensed(j) for j in joints]] = 0.0
+    return correction
 
 
 def population_normalised(prior: PopulationPrior, z: np.ndarray) -> np.ndarray:
