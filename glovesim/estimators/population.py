@@ -504,70 +504,162 @@ class PopulationEstimator(Estimator):
             for power in range(1, 4):
                 cubic_rows[row_index, N_QUADRATIC + (power - 1) * _N + i] = coef[power]
         cubic_rows[:, : 1 + _N] += correction
+        # Shares of each joint's three sources: the ridge, the mixture and the person's cubic.
+        # Sensed joints are the cubic alone; the others (1 - p)(b ridge + (1 - b) mixture) + p
+        # cubic. The ridge and cubic shares go into their rows, the mixture's stays outside
+        # (its components also give the spread).
+        share = 1.0 - prior.personal_weight
+        ridge_share = np.where(sensed, 0.0, share * prior.blend)
+        self._mixture_share = np.where(sensed, 0.0, share * (1.0 - prior.blend))
+        cubic_share = np.where(sensed, 1.0, prior.personal_weight)
+        ridge_rows *= ridge_share[:, None]
+        cubic_rows *= cubic_share[:, None]
         self._weights = np.ascontiguousarray(weights)
         self._k, self._j = k, j
-        self._posterior_var = posterior_var[:, self._free]
-        self._cubic_range = SensorRange(
-            self.personal.sensor_range.low,
-            self.personal.sensor_range.high,
-            self.settings.clamp_margin,
+        self._posterior_var = posterior_var
+        self._sensed_sd = self.cubic_sd[self._sensed]
+        # The linearisation folded with the normalisation: z = Horner(c', u) + tangents, clipped.
+        low = personal.sensor_range.low
+        self._low = low
+        self._inverse_span = 1.0 / personal.span
+        self._z_low, self._z_high = (
+            personal.sensor_range.clamp_low,
+            personal.sensor_range.clamp_high,
         )
-        self._blend = prior.blend
-        self._personal_weight = prior.personal_weight
-        self._g = np.empty(_N_FEATURES)
-        self._g[0] = 1.0
+        coefficients = personal.linearisation / personal.bend_sd[:, None]
+        coefficients[:, 0] -= personal.bend_mean / personal.bend_sd
+        self._z_coefficients = coefficients
+        self._slope_low = coefficients[:, 1].copy()
+        self._slope_high = coefficients[:, 1] + 2 * coefficients[:, 2] + 3 * coefficients[:, 3]
+        self._limit = personal.feature_limit
+        cubic_range = SensorRange(low, personal.sensor_range.high, self.settings.clamp_margin)
+        self._v_low, self._v_high = cubic_range.clamp_low, cubic_range.clamp_high
+        # Plain floats for the single-frame path: five sensors are faster in Python than in numpy.
+        self._frame_constants = list(
+            zip(
+                self._z_low.tolist(),
+                self._z_high.tolist(),
+                self._v_low.tolist(),
+                self._v_high.tolist(),
+                low.tolist(),
+                self._inverse_span.tolist(),
+                *(coefficients[:, m].tolist() for m in range(4)),
+                self._slope_low.tolist(),
+                self._slope_high.tolist(),
+                strict=True,
+            )
+        )
+        self._rows_ridge = slice(k + k * j, k + k * j + j)
+        self._rows_cubic = slice(k + k * j + j, k + k * j + 2 * j)
 
-    def _features(self, sensors: np.ndarray) -> np.ndarray:
-        """g (N, 36) of raw sensors (N, 5)."""
-        z = self.personal.features(sensors)
-        u = _cubic_input(sensors, self._cubic_range)
-        u2 = u * u
-        return np.concatenate([quadratic_features(z), u, u2, u2 * u], axis=1)
-
-    def _combine(self, out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Angles and sds (N, J) from the rows of W @ g, (N, rows)."""
-        k, j = self._k, self._j
-        log_l = out[:, :k]
-        r = np.exp(log_l - log_l.max(axis=1, keepdims=True))
-        r /= r.sum(axis=1, keepdims=True)
-        components = out[:, k : k + k * j].reshape(-1, k, j)
-        mixture = np.einsum("nk,nkj->nj", r, components)
-        ridge = out[:, k + k * j : k + k * j + j]
-        cubic = out[:, k + k * j + j :]
-        population = self._blend * ridge + (1.0 - self._blend) * mixture
-        angles = (1.0 - self._personal_weight) * population + self._personal_weight * cubic
-        free = self._free
-        spread = np.einsum("nk,nkj->nj", r, components[:, :, free] ** 2 + self._posterior_var)
-        sd = np.empty_like(angles)
-        sd[:, free] = np.sqrt(np.maximum(spread - mixture[:, free] ** 2, 0.0))
-        angles[:, self._sensed] = cubic[:, self._sensed]
-        sd[:, self._sensed] = self.cubic_sd[self._sensed]
-        return angles, sd
+    def _features_t(self, sensors_t: np.ndarray) -> np.ndarray:
+        """g column-wise (36, N) of raw sensors given column-wise (5, N)."""
+        count = sensors_t.shape[1]
+        g = np.empty((_N_FEATURES, count))
+        g[0] = 1.0
+        low, inverse = self._low[:, None], self._inverse_span[:, None]
+        u = (np.clip(sensors_t, self._z_low[:, None], self._z_high[:, None]) - low) * inverse
+        inside = np.clip(u, 0.0, 1.0)
+        c = self._z_coefficients
+        z = g[1 : 1 + _N]
+        np.multiply(c[:, 3:4], inside, out=z)
+        z += c[:, 2:3]
+        z *= inside
+        z += c[:, 1:2]
+        z *= inside
+        z += c[:, 0:1]
+        z += self._slope_low[:, None] * np.minimum(u, 0.0)
+        z += self._slope_high[:, None] * np.maximum(u - 1.0, 0.0)
+        np.clip(z, -self._limit, self._limit, out=z)
+        offset = 1 + _N
+        for a in range(_N):  # z_a z_b, b >= a, row by row: no gathered copies
+            width = _N - a
+            np.multiply(z[a], z[a:], out=g[offset : offset + width])
+            offset += width
+        v = g[N_QUADRATIC : N_QUADRATIC + _N]
+        np.clip(sensors_t, self._v_low[:, None], self._v_high[:, None], out=v)
+        v -= low
+        v *= inverse
+        np.multiply(v, v, out=g[N_QUADRATIC + _N : N_QUADRATIC + 2 * _N])
+        np.multiply(g[N_QUADRATIC + _N : N_QUADRATIC + 2 * _N], v, out=g[N_QUADRATIC + 2 * _N :])
+        return g
 
     def estimate(self, sensors: np.ndarray) -> Estimate:
         sensors = np.asarray(sensors, dtype=float)
         if sensors.ndim != 2 or sensors.shape[1] != _N:
             raise ValueError(f"sensors must be (N, 5), not {sensors.shape}")
         n = len(sensors)
-        angles = np.empty((n, self._j))
-        sd = np.empty((n, self._j))
+        k, j = self._k, self._j
+        angles_t = np.empty((j, n))
+        sd_t = np.empty((j, n))
         for start in range(0, n, _BATCH_CHUNK):
             stop = min(start + _BATCH_CHUNK, n)
-            out = self._features(sensors[start:stop]) @ self._weights.T
-            angles[start:stop], sd[start:stop] = self._combine(out)
+            out = self._weights @ self._features_t(np.ascontiguousarray(sensors[start:stop].T))
+            log_l = out[:k]
+            r = np.exp(log_l - log_l.max(axis=0))
+            r /= r.sum(axis=0)
+            components = out[k : k + k * j].reshape(k, j, -1)
+            mixture = r[0] * components[0]
+            spread = r[0] * (components[0] * components[0] + self._posterior_var[0][:, None])
+            for c in range(1, k):
+                mixture += r[c] * components[c]
+                spread += r[c] * (components[c] * components[c] + self._posterior_var[c][:, None])
+            spread -= mixture * mixture
+            np.maximum(spread, 0.0, out=spread)
+            np.sqrt(spread, out=sd_t[:, start:stop])
+            block = angles_t[:, start:stop]
+            np.multiply(self._mixture_share[:, None], mixture, out=block)
+            block += out[self._rows_ridge]
+            block += out[self._rows_cubic]
+        sd_t[self._sensed] = self._sensed_sd[:, None]
         _, clamped = self.clamp(sensors)
-        return Estimate(angles, self.joint_names, np.zeros((n, 0)), (), clamped, sd)
+        return Estimate(angles_t.T, self.joint_names, np.zeros((n, 0)), (), clamped, sd_t.T)
 
     def estimate_frame(self, sensors: np.ndarray) -> Estimate:
-        result = self.estimate(np.asarray(sensors, dtype=float).reshape(1, _N))
-        return Estimate(
-            result.angles[0],
-            self.joint_names,
-            result.ratios[0],
-            (),
-            result.clamped[0],
-            result.sd[0],
-        )
+        # The batch arithmetic for one frame, the five sensors in plain floats: microseconds
+        # matter here.
+        row = np.asarray(sensors, dtype=float).tolist()
+        if len(row) != _N:
+            raise ValueError(f"sensors must be (5,), not {np.shape(sensors)}")
+        z, v, clamped = [], [], False
+        limit = self._limit
+        for value, (zl, zh, vl, vh, low, inverse, c0, c1, c2, c3, sl, sh) in zip(
+            row, self._frame_constants, strict=True
+        ):
+            held = zl if value < zl else zh if value > zh else value
+            clamped = clamped or held != value
+            u = (held - low) * inverse
+            inside = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
+            y = ((c3 * inside + c2) * inside + c1) * inside + c0
+            if u < 0.0:
+                y += sl * u
+            elif u > 1.0:
+                y += sh * (u - 1.0)
+            z.append(-limit if y < -limit else limit if y > limit else y)
+            own = vl if value < vl else vh if value > vh else value
+            v.append((own - low) * inverse)
+        g = [1.0, *z]
+        for a in range(_N):
+            za = z[a]
+            g.extend([za * zb for zb in z[a:]])
+        g.extend(v)
+        squares = [x * x for x in v]
+        g.extend(squares)
+        g.extend([x * y for x, y in zip(squares, v, strict=True)])
+        out = self._weights @ np.array(g)
+        k, j = self._k, self._j
+        log_l = out[:k].tolist()
+        top = max(log_l)
+        weights = [math.exp(x - top) for x in log_l]
+        total = sum(weights)
+        r = np.array([w / total for w in weights])
+        components = out[k : k + k * j].reshape(k, j)
+        mixture = r @ components
+        spread = r @ (components * components + self._posterior_var) - mixture * mixture
+        sd = np.sqrt(np.maximum(spread, 0.0))
+        sd[self._sensed] = self._sensed_sd
+        angles = self._mixture_share * mixture + out[self._rows_ridge] + out[self._rows_cubic]
+        return Estimate(angles, self.joint_names, np.zeros(0), (), clamped, sd)
 
     # --- persistence --------------------------------------------------------------------------
 
