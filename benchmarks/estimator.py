@@ -1,4 +1,5 @@
-"""Speed of the paper's estimator against a plain implementation measured in the same run.
+"""Speed of the paper's estimator against a plain implementation measured in the same run,
+and of the population estimator against the paper's.
 
     python benchmarks/estimator.py [--frames 1000000] [--seed 0]
 
@@ -6,6 +7,8 @@ Streaming: per-frame latency of `estimate_frame` (median, p99). Batch: frames/s 
 over a million frames. Baseline: `paper_reference.plain_estimate`, the equations written as
 loops over patterns and points. Runs on one core (BLAS threads pinned to 1 before numpy loads).
 Targets (issue 2): streaming median <= 20 us, batch >= 1,000,000 frames/s, both >= 50x plain.
+The population estimator (issue 10; the shipped prior, calibrated on the same set): streaming
+<= 20 us, batch >= 500,000 frames/s, printed as ratios against the paper's estimator.
 """
 
 from __future__ import annotations
@@ -97,6 +100,43 @@ def main() -> None:
     )
     print(
         f"  speed-up vs plain: {fast_rate / plain_rate:.0f}x; target >= 1,000,000 frames/s, >= 50x"
+    )
+
+    population = fit_estimator(calibration, "population")
+    latencies_us(population.estimate_frame, stream[:2000])
+    paper_parts, population_parts = [], []
+    for block in range(20):
+        frames = stream[block * 1000 : (block + 1) * 1000]
+        paper_parts.append(latencies_us(estimator.estimate_frame, frames))
+        population_parts.append(latencies_us(population.estimate_frame, frames))
+    paper_frame = float(np.median(np.concatenate(paper_parts)))
+    population_all = np.concatenate(population_parts)
+    population_frame = float(np.median(population_all))
+    print("population estimator (shipped prior), streaming:")
+    print(
+        f"  estimate_frame   median {population_frame:8.2f} us   p99 "
+        f"{np.percentile(population_all, 99):8.2f} us"
+    )
+    print(
+        f"  vs the paper's estimate_frame ({paper_frame:.2f} us): "
+        f"{population_frame / paper_frame:.2f}x the time; target <= 20 us"
+    )
+    population.estimate(batch[:10_000])
+    paper_seconds, population_seconds = [], []
+    for _ in range(3):
+        start = time.perf_counter()
+        estimator.estimate(batch)
+        paper_seconds.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        population.estimate(batch)
+        population_seconds.append(time.perf_counter() - start)
+    paper_batch = len(batch) / float(np.median(paper_seconds))
+    population_batch = len(batch) / float(np.median(population_seconds))
+    print(f"population estimator, batch, {len(batch):,} frames:")
+    print(f"  estimate         {population_batch:12,.0f} frames/s (median of 3)")
+    print(
+        f"  vs the paper's estimate ({paper_batch:,.0f} frames/s): "
+        f"{population_batch / paper_batch:.2f}x; target >= 500,000 frames/s"
     )
 
 

@@ -74,7 +74,7 @@ _PAIR_A = np.array([a for a, _ in _PAIRS])
 _PAIR_B = np.array([b for _, b in _PAIRS])
 N_QUADRATIC = 1 + _N + len(_PAIRS)  # 21
 _N_FEATURES = N_QUADRATIC + 3 * _N  # + u, u^2, u^3 of each sensor, for the sensed joints
-_BATCH_CHUNK = 4096
+_BATCH_CHUNK = 2048
 
 # How a person's calibration set is normalised; stored in the prior, so that pretraining and
 # calibration normalise alike. Chosen on the West recordings (docs/experiment.md says how).
@@ -452,18 +452,24 @@ class PopulationEstimator(Estimator):
     # --- the fast form ------------------------------------------------------------------------
 
     def _compile(self) -> None:
-        """One matrix W (rows: K log-likelihoods, K x J component means, J ridge rows, J
-        personal cubics) on the 36 features g = [1, z, z_a z_b, u, u^2, u^3]."""
+        """One matrix W on the 36 features g = [1, z, z_a z_b, u, u^2, u^3]. Rows: K
+        log-likelihoods; K x F component means and F ridge rows of the F joints the prior
+        estimates; J personal cubics of every joint. Each joint's share of its sources is folded
+        into the ridge and cubic rows; the mixture's share stays outside (its components also
+        give the spread)."""
         prior, personal = self.prior, self.personal
         joints = self.joint_names
-        k, j = len(prior.weights), len(joints)
         sensed = np.array([is_sensed(name) for name in joints])
         self._sensed = np.flatnonzero(sensed)
-        self._free = np.flatnonzero(~sensed)
+        self._free = free = np.flatnonzero(~sensed)
+        k, j, f = len(prior.weights), len(joints), len(free)
         h, b, r = prior.measurement, prior.measurement_offset, prior.noise
         scale, offset = personal.angle_sd, personal.angle_mean
-        weights = np.zeros((k + k * j + 2 * j, _N_FEATURES))
-        posterior_var = np.empty((k, j))
+        weights = np.zeros((k + k * f + f + j, _N_FEATURES))
+        posterior_var = np.empty((k, f))
+        # The task correction (affine in z, zero on sensed joints) is added to every source of
+        # a joint: the ratios and the shares sum to one, so the blends carry it through.
+        correction = scale[:, None] * self.correction.T  # (J, 6)
         for c in range(k):
             p = prior.covariances[c]
             innovation = h @ p @ h.T + r
@@ -483,41 +489,33 @@ class PopulationEstimator(Estimator):
                 -0.5 * np.where(_PAIR_A == _PAIR_B, 1.0, 2.0) * precision[_PAIR_A, _PAIR_B]
             )
             # a_k = mu_k + G (z - c), in the person's degrees.
-            block = weights[k + c * j : k + (c + 1) * j]
-            block[:, 0] = offset + scale * (prior.means[c] - gain @ centre)
-            block[:, 1 : 1 + _N] = scale[:, None] * gain
-            posterior_var[c] = np.diag(p - gain @ h @ p) * scale**2
-        # Ridge rows. The task correction (affine in z) is added to the ridge, to every
-        # component and to the cubics (below): the ratios and the shares sum to one, so the
-        # blends carry it through unchanged.
-        ridge_rows = weights[k + k * j : k + k * j + j]
-        ridge_rows[:, :N_QUADRATIC] = scale[:, None] * prior.ridge.T
-        ridge_rows[:, 0] += offset
-        correction = scale[:, None] * self.correction.T  # (J, 6)
-        for start in [*(k + c * j for c in range(k)), k + k * j]:
-            weights[start : start + j, : 1 + _N] += correction
-        # The person's cubics in the 5 %-clamped own sensor.
-        cubic_rows = weights[k + k * j + j :]
+            block = weights[k + c * f : k + (c + 1) * f]
+            block[:, 0] = (offset + scale * (prior.means[c] - gain @ centre))[free]
+            block[:, 1 : 1 + _N] = (scale[:, None] * gain)[free]
+            block[:, : 1 + _N] += correction[free]
+            posterior_var[c] = (np.diag(p - gain @ h @ p) * scale**2)[free]
+        share = 1.0 - prior.personal_weight
+        self._mixture_share = share * (1.0 - prior.blend)
+        ridge_rows = weights[k + k * f : k + k * f + f]
+        ridge_rows[:, :N_QUADRATIC] = (scale[:, None] * prior.ridge.T)[free]
+        ridge_rows[:, 0] += offset[free]
+        ridge_rows[:, : 1 + _N] += correction[free]
+        ridge_rows *= share * prior.blend
+        cubic_rows = weights[k + k * f + f :]
         own = own_sensor_index(joints)
         for row_index, (i, coef) in enumerate(zip(own, self.cubics, strict=True)):
             cubic_rows[row_index, 0] = coef[0]
             for power in range(1, 4):
                 cubic_rows[row_index, N_QUADRATIC + (power - 1) * _N + i] = coef[power]
         cubic_rows[:, : 1 + _N] += correction
-        # Shares of each joint's three sources: the ridge, the mixture and the person's cubic.
-        # Sensed joints are the cubic alone; the others (1 - p)(b ridge + (1 - b) mixture) + p
-        # cubic. The ridge and cubic shares go into their rows, the mixture's stays outside
-        # (its components also give the spread).
-        share = 1.0 - prior.personal_weight
-        ridge_share = np.where(sensed, 0.0, share * prior.blend)
-        self._mixture_share = np.where(sensed, 0.0, share * (1.0 - prior.blend))
-        cubic_share = np.where(sensed, 1.0, prior.personal_weight)
-        ridge_rows *= ridge_share[:, None]
-        cubic_rows *= cubic_share[:, None]
+        cubic_rows *= np.where(sensed, 1.0, prior.personal_weight)[:, None]
         self._weights = np.ascontiguousarray(weights)
-        self._k, self._j = k, j
+        self._k, self._j, self._f = k, j, f
         self._posterior_var = posterior_var
         self._sensed_sd = self.cubic_sd[self._sensed]
+        self._sd_template = np.where(sensed, self.cubic_sd, 0.0)
+        self._rows_ridge = slice(k + k * f, k + k * f + f)
+        self._rows_cubic = slice(k + k * f + f, k + k * f + f + j)
         # The linearisation folded with the normalisation: z = Horner(c', u) + tangents, clipped.
         low = personal.sensor_range.low
         self._low = low
@@ -549,8 +547,6 @@ class PopulationEstimator(Estimator):
                 strict=True,
             )
         )
-        self._rows_ridge = slice(k + k * j, k + k * j + j)
-        self._rows_cubic = slice(k + k * j + j, k + k * j + 2 * j)
 
     def _features_t(self, sensors_t: np.ndarray) -> np.ndarray:
         """g column-wise (36, N) of raw sensors given column-wise (5, N)."""
@@ -589,7 +585,8 @@ class PopulationEstimator(Estimator):
         if sensors.ndim != 2 or sensors.shape[1] != _N:
             raise ValueError(f"sensors must be (N, 5), not {sensors.shape}")
         n = len(sensors)
-        k, j = self._k, self._j
+        k, j, f = self._k, self._j, self._f
+        free, variance = self._free, self._posterior_var
         angles_t = np.empty((j, n))
         sd_t = np.empty((j, n))
         for start in range(0, n, _BATCH_CHUNK):
@@ -598,19 +595,19 @@ class PopulationEstimator(Estimator):
             log_l = out[:k]
             r = np.exp(log_l - log_l.max(axis=0))
             r /= r.sum(axis=0)
-            components = out[k : k + k * j].reshape(k, j, -1)
+            components = out[k : k + k * f].reshape(k, f, -1)
             mixture = r[0] * components[0]
-            spread = r[0] * (components[0] * components[0] + self._posterior_var[0][:, None])
+            spread = r[0] * (components[0] * components[0] + variance[0][:, None])
             for c in range(1, k):
                 mixture += r[c] * components[c]
-                spread += r[c] * (components[c] * components[c] + self._posterior_var[c][:, None])
+                spread += r[c] * (components[c] * components[c] + variance[c][:, None])
             spread -= mixture * mixture
             np.maximum(spread, 0.0, out=spread)
-            np.sqrt(spread, out=sd_t[:, start:stop])
-            block = angles_t[:, start:stop]
-            np.multiply(self._mixture_share[:, None], mixture, out=block)
-            block += out[self._rows_ridge]
-            block += out[self._rows_cubic]
+            sd_t[free, start:stop] = np.sqrt(spread)
+            angles_t[:, start:stop] = out[self._rows_cubic]
+            mixture *= self._mixture_share
+            mixture += out[self._rows_ridge]
+            angles_t[free, start:stop] += mixture
         sd_t[self._sensed] = self._sensed_sd[:, None]
         _, clamped = self.clamp(sensors)
         return Estimate(angles_t.T, self.joint_names, np.zeros((n, 0)), (), clamped, sd_t.T)
@@ -647,18 +644,19 @@ class PopulationEstimator(Estimator):
         g.extend(squares)
         g.extend([x * y for x, y in zip(squares, v, strict=True)])
         out = self._weights @ np.array(g)
-        k, j = self._k, self._j
+        k, f = self._k, self._f
         log_l = out[:k].tolist()
         top = max(log_l)
         weights = [math.exp(x - top) for x in log_l]
         total = sum(weights)
         r = np.array([w / total for w in weights])
-        components = out[k : k + k * j].reshape(k, j)
+        components = out[k : k + k * f].reshape(k, f)
         mixture = r @ components
         spread = r @ (components * components + self._posterior_var) - mixture * mixture
-        sd = np.sqrt(np.maximum(spread, 0.0))
-        sd[self._sensed] = self._sensed_sd
-        angles = self._mixture_share * mixture + out[self._rows_ridge] + out[self._rows_cubic]
+        sd = self._sd_template.copy()
+        sd[self._free] = np.sqrt(np.maximum(spread, 0.0))
+        angles = out[self._rows_cubic]
+        angles[self._free] += self._mixture_share * mixture + out[self._rows_ridge]
         return Estimate(angles, self.joint_names, np.zeros(0), (), clamped, sd)
 
     # --- persistence --------------------------------------------------------------------------
