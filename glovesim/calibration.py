@@ -82,12 +82,7 @@ def fit_estimator(
     shipped one; a few trials of the user's own target task)."""
     settings = settings or FitSettings()
     estimator_class = get_estimator(method)
-    if (prior is not None or task_trials is not None) and estimator_class is not (
-        PopulationEstimator
-    ):
-        raise CalibrationError(
-            f"--prior and --task-trials are for --method {PopulationEstimator.name}, not {method}"
-        )
+    _check_population_options(method, prior is not None or task_trials is not None)
     source = calibration_set.source or "<calibration set>"
     if calibration_set.sensors is None:
         raise CalibrationError(f"{source}: a calibration set needs the sensor columns")
@@ -113,6 +108,13 @@ def fit_estimator(
     if estimator_class is PopulationEstimator:
         return PopulationEstimator.fit(calibration_set, settings, prior, task_trials)
     return estimator_class.fit(calibration_set, settings)
+
+
+def _check_population_options(method: str, given: bool) -> None:
+    if given and get_estimator(method) is not PopulationEstimator:
+        raise CalibrationError(
+            f"--prior and --task-trials are for --method {PopulationEstimator.name}, not {method}"
+        )
 
 
 ALIGNMENTS: tuple[str, ...] = ("trial", "motion")
@@ -338,6 +340,7 @@ def calibrate_from_files(
         sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
         angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
         recording = align_by_normalised_time(sensors, angles, alignment)
+    _check_population_options(method, prior is not None or task_trials_csv is not None)
     loaded_prior = None
     if prior is not None:
         from glovesim.pretraining import load_prior

@@ -14,9 +14,17 @@ from typing import Any, ClassVar
 import numpy as np
 
 from glovesim.data import Recording
+from glovesim.errors import CalibrationError
 from glovesim.joints import SENSOR_COLUMNS
 
-__all__ = ["CLAMP_MODES", "Estimate", "Estimator", "FitSettings", "SensorRange"]
+__all__ = [
+    "CLAMP_MODES",
+    "Estimate",
+    "Estimator",
+    "FitSettings",
+    "SensorRange",
+    "parameter_array",
+]
 
 # How sensor values outside the calibrated range are treated (method.md: clamp and say so).
 # global: to the range of the whole calibration set plus margin (the default);
@@ -197,3 +205,19 @@ class Estimator(ABC):
     def diagnostics(self) -> list[str]:
         """Human-readable remarks on the fit (rank-deficient statistics and the like)."""
         return []
+
+
+def parameter_array(payload: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """payload[key] as a finite float array of `shape`; a CalibrationError naming the key
+    otherwise (fitted parameters read back from a file)."""
+    try:
+        value = np.asarray(payload[key], dtype=float)
+    except KeyError:
+        raise CalibrationError(f"missing '{key}'") from None
+    except (TypeError, ValueError) as error:
+        raise CalibrationError(f"'{key}': not an array of numbers ({error})") from None
+    if value.shape != shape:
+        raise CalibrationError(f"'{key}': shape {value.shape}, expected {shape}")
+    if not np.all(np.isfinite(value)):
+        raise CalibrationError(f"'{key}': not finite")
+    return value

@@ -19,7 +19,13 @@ import numpy as np
 
 from glovesim.data import Recording
 from glovesim.errors import CalibrationError
-from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.estimators.base import (
+    Estimate,
+    Estimator,
+    FitSettings,
+    SensorRange,
+    parameter_array,
+)
 from glovesim.estimators.linearisation import cubic_design
 from glovesim.joints import FINGERS, JOINT_NAMES, finger_of
 
@@ -113,12 +119,7 @@ class CubicEstimator(Estimator):
         settings: FitSettings,
     ) -> CubicEstimator:
         try:
-            coefficients = np.asarray(parameters["coefficients"], dtype=float)
-        except (KeyError, TypeError, ValueError) as error:
+            coefficients = parameter_array(parameters, "coefficients", (len(joint_names), 4))
+        except CalibrationError as error:
             raise CalibrationError(f"malformed cubic parameters: {error}") from None
-        if coefficients.shape != (len(joint_names), 4) or not np.all(np.isfinite(coefficients)):
-            raise CalibrationError(
-                f"malformed cubic parameters: 'coefficients' should be finite, shape "
-                f"({len(joint_names)}, 4)"
-            )
         return cls(joint_names, patterns, sensor_range, settings, coefficients=coefficients)

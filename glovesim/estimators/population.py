@@ -49,7 +49,13 @@ import numpy as np
 
 from glovesim.data import Recording
 from glovesim.errors import CalibrationError
-from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
+from glovesim.estimators.base import (
+    Estimate,
+    Estimator,
+    FitSettings,
+    SensorRange,
+    parameter_array,
+)
 from glovesim.estimators.cubic import fit_own_sensor_cubics, own_sensor_index
 from glovesim.estimators.linearisation import evaluate_linearisation, fit_linearisation
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
@@ -106,20 +112,6 @@ def is_sensed(joint: str) -> bool:
 def quadratic_features(z: np.ndarray) -> np.ndarray:
     """(N, 21): 1, z_a, z_a z_b (a <= b) of normalised bends (N, 5)."""
     return np.concatenate([np.ones((len(z), 1)), z, z[:, _PAIR_A] * z[:, _PAIR_B]], axis=1)
-
-
-def _array(payload: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        value = np.asarray(payload[key], dtype=float)
-    except KeyError:
-        raise CalibrationError(f"missing '{key}'") from None
-    except (TypeError, ValueError) as error:
-        raise CalibrationError(f"'{key}': not an array of numbers ({error})") from None
-    if value.shape != shape:
-        raise CalibrationError(f"'{key}': shape {value.shape}, expected {shape}")
-    if not np.all(np.isfinite(value)):
-        raise CalibrationError(f"'{key}': not finite")
-    return value
 
 
 @dataclass(frozen=True)
@@ -209,13 +201,13 @@ class PopulationPrior:
         if not 1 <= k <= 64:
             raise CalibrationError(f"'weights': {k} components; 1 to 64 are allowed")
         j = len(joints)
-        weights = _array(payload, "weights", (k,))
+        weights = parameter_array(payload, "weights", (k,))
         if np.any(weights <= 0) or abs(weights.sum() - 1.0) > 1e-6:
             raise CalibrationError("'weights' must be positive and sum to 1")
-        covariances = _array(payload, "covariances", (k, j, j))
+        covariances = parameter_array(payload, "covariances", (k, j, j))
         for c in range(k):
             _check_covariance(covariances[c], f"covariances[{c}]")
-        noise = _array(payload, "noise", (_N, _N))
+        noise = parameter_array(payload, "noise", (_N, _N))
         _check_covariance(noise, "noise")
         pool = payload.get("pool", {})
         if not isinstance(pool, dict):
@@ -223,15 +215,15 @@ class PopulationPrior:
         return cls(
             joint_names=joints,
             calibration_patterns=patterns,
-            crosstalk=_array(payload, "crosstalk", (_N,)),
-            ridge=_array(payload, "ridge", (N_QUADRATIC, j)),
+            crosstalk=parameter_array(payload, "crosstalk", (_N,)),
+            ridge=parameter_array(payload, "ridge", (N_QUADRATIC, j)),
             blend=blend,
             personal_weight=personal_weight,
             weights=weights,
-            means=_array(payload, "means", (k, j)),
+            means=parameter_array(payload, "means", (k, j)),
             covariances=covariances,
-            measurement=_array(payload, "measurement", (_N, j)),
-            measurement_offset=_array(payload, "measurement_offset", (_N,)),
+            measurement=parameter_array(payload, "measurement", (_N, j)),
+            measurement_offset=parameter_array(payload, "measurement_offset", (_N,)),
             noise=noise,
             options=options,
             pool=pool,
@@ -304,16 +296,16 @@ class Personalisation:
             raise CalibrationError(f"malformed personalisation ({error})") from None
         if sensor_range.low.shape != (_N,) or sensor_range.high.shape != (_N,):
             raise CalibrationError("malformed personalisation: 'sensor_range' needs 5 values")
-        bend_sd = _array(payload, "bend_sd", (_N,))
-        angle_sd = _array(payload, "angle_sd", (joints,))
+        bend_sd = parameter_array(payload, "bend_sd", (_N,))
+        angle_sd = parameter_array(payload, "angle_sd", (joints,))
         if np.any(bend_sd <= 0) or np.any(angle_sd <= 0) or not limit > 0:
             raise CalibrationError("malformed personalisation: spreads must be positive")
         return cls(
             sensor_range=sensor_range,
-            linearisation=_array(payload, "linearisation", (_N, 4)),
-            bend_mean=_array(payload, "bend_mean", (_N,)),
+            linearisation=parameter_array(payload, "linearisation", (_N, 4)),
+            bend_mean=parameter_array(payload, "bend_mean", (_N,)),
             bend_sd=bend_sd,
-            angle_mean=_array(payload, "angle_mean", (joints,)),
+            angle_mean=parameter_array(payload, "angle_mean", (joints,)),
             angle_sd=angle_sd,
             feature_limit=limit,
         )
@@ -691,9 +683,9 @@ class PopulationEstimator(Estimator):
         j = len(joint_names)
         try:
             personal = Personalisation.from_dict(parameters["personal"], len(joint_names))
-            cubics = _array(parameters, "cubics", (j, 4))
-            cubic_sd = _array(parameters, "cubic_sd", (j,))
-            correction = _array(parameters, "correction", (1 + _N, len(joint_names)))
+            cubics = parameter_array(parameters, "cubics", (j, 4))
+            cubic_sd = parameter_array(parameters, "cubic_sd", (j,))
+            correction = parameter_array(parameters, "correction", (1 + _N, len(joint_names)))
             task_samples = int(parameters.get("task_samples", 0))
         except KeyError as error:
             raise CalibrationError(f"malformed population parameters: missing {error}") from None
