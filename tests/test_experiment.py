@@ -252,3 +252,47 @@ def test_one_subject_runs_the_protocol_that_applies(tmp_path) -> None:
     )
     assert result.protocols == ["per-subject"]
     assert json.loads(paths["summary"].read_text())["protocols"] == ["per-subject"]
+
+
+def test_population_beside_the_others_with_task_trials() -> None:
+    cohort = synthetic_cohort(3, seed=2, trials=2)
+    result = run_cohort(
+        cohort, ["paper", "population", "cubic"], ["per-subject"], task_trials=1, seed=0
+    )
+    for method in result.methods:
+        for phase in PHASES:
+            assert np.all(np.isfinite(result.cells[method]["per-subject"][phase]))
+    # One trial per grasp went to the population method; the other is what everyone is scored on.
+    split_test = [len(s.test.trials()) for s in cohort]
+    assert split_test == [2 * len(ADL_GRASPS)] * 3
+    with pytest.raises(ExperimentError, match="no trial left"):
+        run_cohort(cohort, ["population"], ["per-subject"], task_trials=2)
+
+
+def test_population_needs_a_pool_of_others() -> None:
+    cohort = synthetic_cohort(2, seed=2, trials=2)
+    with pytest.raises(ExperimentError, match="at least 3 subjects"):
+        run_cohort(cohort, ["population"], ["per-subject"])
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared (the West recordings)")
+def test_west_population_beats_the_cubic_leave_one_subject_out() -> None:
+    """Pretrained on the other three West subjects (sensed), calibrated on the three tools."""
+    west = shared_dir() / "data" / "west"
+    files = sorted(west.glob("west_s*_angles.csv"))
+    if not files:
+        pytest.skip("no West recordings in ../shared/data/west")
+    cohort = reference_cohort(
+        files, ["scissors", "ziptie", "screwdriver"], ["harness_tied", "harness_untied"]
+    )
+    result = run_cohort(cohort, ["population", "cubic"], ["per-subject"])
+    gains = {}
+    for phase in PHASES:
+        cells = {
+            m: result.cells[m]["per-subject"][phase][:, :, -1].mean(axis=1) for m in result.methods
+        }
+        gains[phase] = cells["cubic"] - cells["population"]
+    # Measured (docs/experiment.md): 1.1 deg whole, 0.5 held on the mean; no subject lost by
+    # more than 0.5.
+    assert gains["whole"].mean() >= 1.0 and gains["held"].mean() >= 0.4, gains
+    assert np.all(gains["whole"] > -0.5) and np.all(gains["held"] > -0.5), gains

@@ -102,3 +102,16 @@ def test_synthetic_calibration_needs_a_synthetic_source(tmp_path: Path) -> None:
     source = SourceSection(kind="recording", file=tmp_path / "x.csv")
     with pytest.raises(ScenarioError, match="needs a synthetic source"):
         calibrate_for_source(source, "paper", "synthetic")
+
+
+def test_a_scenario_can_ask_for_the_population_method() -> None:
+    from glovesim.estimators import PopulationEstimator
+
+    source = SourceSection(kind="synthetic", seed=2)
+    estimator = calibrate_for_source(source, "population", "synthetic", trials=4)
+    assert isinstance(estimator, PopulationEstimator)  # the shipped prior, by default
+    frames = glove_frames(source, "power")
+    angles = frame_angles(frames, estimator)
+    assert np.all(np.isfinite(angles))
+    pip = JOINT_NAMES.index("index_pip")
+    assert abs(angles[-1, pip] - frames.reference[-1, pip]) < 15.0
