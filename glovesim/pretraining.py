@@ -49,6 +49,7 @@ from glovesim.estimators.population import (
     quadratic_features,
 )
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.limits import MAX_SUBJECTS, check_samples, check_seed
 
 __all__ = [
     "PRIOR_FORMAT",
@@ -78,8 +79,6 @@ SHIPPED_PRIOR_COMMAND = (
 _CROSSTALK_GRID = np.round(np.arange(0.0, 0.65, 0.1), 2)
 _BLEND_GRID = (0.0, 0.25, 0.5, 0.75, 1.0)
 _PERSONAL_GRID = (0.0, 0.2, 0.4, 0.6)
-_MAX_SUBJECTS = 1000
-_MAX_SAMPLES = 5_000_000
 
 
 class PretrainError(GlovesimError):
@@ -392,8 +391,9 @@ def pretrain(
         raise PretrainError("no calibration patterns to normalise each person by")
     if len(pool) < 2:
         raise PretrainError(f"a population needs at least 2 people, not {len(pool)}")
-    if len(pool) > _MAX_SUBJECTS:
-        raise PretrainError(f"at most {_MAX_SUBJECTS} people per pool, not {len(pool)}")
+    check_seed(seed)
+    if len(pool) > MAX_SUBJECTS:
+        raise PretrainError(f"at most {MAX_SUBJECTS} people per pool, not {len(pool)}")
     for subject in pool:
         recording = subject.recording
         if recording.sensors is None:
@@ -407,8 +407,9 @@ def pretrain(
                 f"(it has: {', '.join(recording.patterns()) or 'none'}); every person of the "
                 "pool is normalised by their own calibration trials"
             )
-    if sum(len(s.recording) for s in pool) > _MAX_SAMPLES:
-        raise PretrainError(f"the pool holds more than {_MAX_SAMPLES:,} samples")
+    check_samples(
+        sum(len(s.recording) for s in pool), "the pool", "pretrain on fewer or shorter recordings"
+    )
     joints = _pool_joints(pool)
     pool = [PoolSubject(s.name, _complete(s.recording, joints)) for s in pool]
     crosstalk = _crosstalk(pool, joints, patterns)
@@ -491,30 +492,12 @@ def save_prior(prior: PopulationPrior, path: str | Path) -> None:
         handle.write(text + "\n")
 
 
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not allowed")
-
-
-_MAX_PRIOR_BYTES = 64 * 1024 * 1024
-
-
 def load_prior(path: str | Path) -> PopulationPrior:
     """Read and validate a prior file; any defect raises a DataFormatError naming it."""
+    from glovesim.calibration import read_json_file
+
     path = str(path)
-    try:
-        size = Path(path).stat().st_size
-        if size > _MAX_PRIOR_BYTES:
-            raise DataFormatError(path, f"{size} bytes; a prior file is at most 64 MiB")
-        with open(path, encoding="utf-8") as handle:
-            payload = json.load(handle, parse_constant=_reject_constant)
-    except FileNotFoundError:
-        raise DataFormatError(path, "no such prior file") from None
-    except IsADirectoryError:
-        raise DataFormatError(path, "is a directory, not a prior file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise DataFormatError(path, f"not a JSON prior file ({error})") from None
-    except ValueError as error:
-        raise DataFormatError(path, f"invalid number in prior: {error}") from None
+    payload = read_json_file(path, "prior")
     if not isinstance(payload, dict) or payload.get("format") != PRIOR_FORMAT:
         raise DataFormatError(path, f'not a glovesim prior (no "format": "{PRIOR_FORMAT}")')
     if payload.get("version") != PRIOR_VERSION:
@@ -580,6 +563,7 @@ def pretrain_files(
 
     if not paths:
         raise PretrainError("no recordings given")
+    check_seed(seed)
     recordings = [
         read_recording(p, require_angles=True, require_patterns=True, require_sensors=not sense)
         for p in paths

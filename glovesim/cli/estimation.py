@@ -292,13 +292,29 @@ def _calibrate_live(args: argparse.Namespace) -> int:
 
 
 COMMANDS: list[Command] = [
-    Command("calibrate", "fit an estimator to a calibration set", _calibrate_arguments, _calibrate),
+    Command(
+        "calibrate",
+        "fit an estimator to a calibration set",
+        _calibrate_arguments,
+        _calibrate,
+        inputs=("calibration_csv", "angles", "reference", "port", "prior", "task_trials"),
+        outputs=("output", "save_trials"),
+    ),
     Command(
         "pretrain",
         "fit a population prior on recordings of many people (for --method population)",
         _pretrain_arguments,
         _pretrain,
+        inputs=("recordings",),
+        outputs=("output",),
     ),
-    Command("estimate", "estimate joint angles from sensor values", _estimate_arguments, _estimate),
+    Command(
+        "estimate",
+        "estimate joint angles from sensor values",
+        _estimate_arguments,
+        _estimate,
+        inputs=("calibration", "input_csv"),
+        outputs=("output",),
+    ),
     Command("score", "joint-angle error table (the paper's Table I)", _score_arguments, _score),
 ]

@@ -1,6 +1,6 @@
 """The paper's estimator: a likelihood-weighted blend of per-pattern joint-angle formulas.
 
-Per representative pattern p (../shared/docs/method.md):
+Per representative pattern p (docs/estimator.md):
 - j2 of finger i is a cubic in its own sensor S_i (eq. 2);
 - j1 = k * j2, k = 2/3 by default (eq. 1), or fitted per pattern and finger;
 - j3 and every abduction joint are a linear regression on all five sensors (eq. 8);
@@ -184,8 +184,6 @@ class PaperEstimator(Estimator):
     def fit(cls, calibration_set: Recording, settings: FitSettings) -> PaperEstimator:
         if calibration_set.sensors is None:
             raise CalibrationError(f"{calibration_set.source}: calibration set has no sensors")
-        if settings.points < 2:
-            raise CalibrationError(f"--points must be at least 2, not {settings.points}")
         present = set(calibration_set.angle_names)
         joints = _producible_joints(present)
         if not joints:
