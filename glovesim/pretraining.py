@@ -38,7 +38,7 @@ from glovesim.data import Recording, read_recording
 from glovesim.errors import CalibrationError, DataFormatError, GlovesimError
 from glovesim.estimators.base import FitSettings, SensorRange
 from glovesim.estimators.linearisation import evaluate_linearisation, fit_linearisation
-from glovesim.estimators.population import (
+from glovesim.estimators.prior import (
     PERSONAL_OPTIONS,
     PopulationPrior,
     evaluate_cubics,

@@ -19,7 +19,7 @@ from glovesim.calibration import (
 from glovesim.data import Recording, read_recording, write_recording
 from glovesim.errors import CalibrationError, DataFormatError
 from glovesim.estimators import ESTIMATORS, FitSettings, PopulationEstimator
-from glovesim.estimators.population import is_sensed
+from glovesim.estimators.prior import is_sensed
 from glovesim.joints import JOINT_NAMES
 from glovesim.pretraining import PretrainOptions, pool_from_recordings, pretrain
 from glovesim.scoring import score_recordings

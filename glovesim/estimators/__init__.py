@@ -9,7 +9,8 @@ from glovesim.errors import CalibrationError
 from glovesim.estimators.base import Estimate, Estimator, FitSettings, SensorRange
 from glovesim.estimators.cubic import CubicEstimator
 from glovesim.estimators.paper import PaperEstimator
-from glovesim.estimators.population import PopulationEstimator, PopulationPrior
+from glovesim.estimators.population import PopulationEstimator
+from glovesim.estimators.prior import PopulationPrior
 from glovesim.estimators.synergy import SynergyEstimator, SynergyMixtureEstimator
 
 __all__ = [
