@@ -101,6 +101,7 @@ class PretrainOptions:
     mixture_regularisation: float = 0.05
     mixture_samples: int = 8000
     iterations: int = 60
+    restarts: int = 1
     folds: int = 4
     blend: float | None = None
     personal_weight: float | None = None
@@ -116,6 +117,8 @@ class PretrainOptions:
             raise PretrainError("mixture_regularisation must be positive")
         if not 100 <= self.mixture_samples <= 1_000_000 or not 1 <= self.iterations <= 1000:
             raise PretrainError("mixture_samples must be 100..1e6 and iterations 1..1000")
+        if not 1 <= self.restarts <= 20:
+            raise PretrainError(f"restarts must be 1 to 20, not {self.restarts}")
         if self.folds < 2:
             raise PretrainError(f"folds must be at least 2, not {self.folds}")
         for name in ("blend", "personal_weight"):
@@ -132,6 +135,7 @@ class PretrainOptions:
             "mixture_regularisation": self.mixture_regularisation,
             "mixture_samples": self.mixture_samples,
             "iterations": self.iterations,
+            "restarts": self.restarts,
             "folds": self.folds,
             "blend": self.blend,
             "personal_weight": self.personal_weight,
@@ -253,10 +257,29 @@ def _ridge(x: np.ndarray, y: np.ndarray, penalty: float, free_first: bool) -> np
 
 
 def _fit_mixture(
-    x: np.ndarray, components: int, regularisation: float, iterations: int, seed: int
+    x: np.ndarray,
+    components: int,
+    regularisation: float,
+    iterations: int,
+    seed: int,
+    restarts: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gaussian mixture by EM from a k-means++ start; deterministic for a seed."""
-    rng = np.random.default_rng(np.random.SeedSequence((seed, 7)))
+    """Gaussian mixture by EM from k-means++ starts, the best of `restarts` by likelihood;
+    deterministic for a seed."""
+    best: tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+    for restart in range(restarts):
+        fit = _mixture_em(x, components, regularisation, iterations, seed, restart)
+        if best is None or fit[0] > best[0]:
+            best = (fit[0], fit[1:])
+    assert best is not None
+    return best[1]
+
+
+def _mixture_em(
+    x: np.ndarray, components: int, regularisation: float, iterations: int, seed: int, start: int
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """One EM run: (log-likelihood, weights, means, covariances)."""
+    rng = np.random.default_rng(np.random.SeedSequence((seed, 7, start)))
     n, d = x.shape
     k = min(components, n)
     centres = [x[int(rng.integers(n))]]
@@ -273,6 +296,7 @@ def _fit_mixture(
         )
     responsibility = np.eye(k)[labels]
     eye = np.eye(d)
+    log_likelihood = -math.inf
     for _ in range(iterations):
         counts = responsibility.sum(axis=0) + 1e-9
         weights = counts / n
@@ -294,8 +318,10 @@ def _fit_mixture(
             )
         top = log_l.max(axis=1, keepdims=True)
         responsibility = np.exp(log_l - top)
-        responsibility /= responsibility.sum(axis=1, keepdims=True)
-    return weights / weights.sum(), means, covariances
+        total = responsibility.sum(axis=1, keepdims=True)
+        log_likelihood = float((np.log(total) + top).sum())
+        responsibility /= total
+    return log_likelihood, weights / weights.sum(), means, covariances
 
 
 def _fit_models(
@@ -323,6 +349,7 @@ def _fit_models(
         options.mixture_regularisation,
         options.iterations,
         seed,
+        options.restarts,
     )
     return PopulationPrior(
         joint_names=joints,

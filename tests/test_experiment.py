@@ -221,17 +221,20 @@ def test_synthetic_world_targets() -> None:
             )
 
 
-@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared (the West recordings)")
-def test_west_recordings_synergy_beats_paper_per_subject() -> None:
+def _west_cohort():
     """West & Hogan, Zenodo 10.5281/zenodo.14532969: read in place, never copied."""
     west = shared_dir() / "data" / "west"
     files = sorted(west.glob("west_s*_angles.csv"))
     if not files:
         pytest.skip("no West recordings in ../shared/data/west")
-    cohort = reference_cohort(
+    return reference_cohort(
         files, ["scissors", "ziptie", "screwdriver"], ["harness_tied", "harness_untied"]
     )
-    result = run_cohort(cohort, METHODS, ["per-subject"])
+
+
+@pytest.mark.skipif(shared_dir() is None, reason="needs ../shared (the West recordings)")
+def test_west_recordings_synergy_beats_paper_per_subject() -> None:
+    result = run_cohort(_west_cohort(), METHODS, ["per-subject"])
     for phase in PHASES:
         paper = result.cells["paper"]["per-subject"][phase][:, :, -1].mean(axis=1)
         synergy = result.cells["synergy"]["per-subject"][phase][:, :, -1].mean(axis=1)
@@ -278,14 +281,7 @@ def test_population_needs_a_pool_of_others() -> None:
 @pytest.mark.skipif(shared_dir() is None, reason="needs ../shared (the West recordings)")
 def test_west_population_beats_the_cubic_leave_one_subject_out() -> None:
     """Pretrained on the other three West subjects (sensed), calibrated on the three tools."""
-    west = shared_dir() / "data" / "west"
-    files = sorted(west.glob("west_s*_angles.csv"))
-    if not files:
-        pytest.skip("no West recordings in ../shared/data/west")
-    cohort = reference_cohort(
-        files, ["scissors", "ziptie", "screwdriver"], ["harness_tied", "harness_untied"]
-    )
-    result = run_cohort(cohort, ["population", "cubic"], ["per-subject"])
+    result = run_cohort(_west_cohort(), ["population", "cubic"], ["per-subject"])
     gains = {}
     for phase in PHASES:
         cells = {

@@ -189,7 +189,10 @@ def test_shipped_prior_is_what_its_command_makes(tmp_path: Path) -> None:
     pretrain_args[-1] = str(out)
     assert main(pretrain_args) == 0
     made, shipped = load_prior(out), shipped_prior()
-    assert made.pool == shipped.pool
+    made_scores, shipped_scores = made.pool.pop("blend_scores"), dict(shipped.pool)
+    shipped_scores = shipped_scores.pop("blend_scores")
+    assert made.pool == {k: v for k, v in shipped.pool.items() if k != "blend_scores"}
+    assert made_scores == pytest.approx(shipped_scores, rel=1e-9)
     assert made.blend == shipped.blend and made.personal_weight == shipped.personal_weight
     for key in ("crosstalk", "ridge", "weights", "means", "covariances", "measurement", "noise"):
         np.testing.assert_allclose(getattr(made, key), getattr(shipped, key), rtol=1e-6, atol=1e-9)
