@@ -7,8 +7,9 @@ Streaming: per-frame latency of `estimate_frame` (median, p99). Batch: frames/s 
 over a million frames. Baseline: `paper_reference.plain_estimate`, the equations written as
 loops over patterns and points. Runs on one core (BLAS threads pinned to 1 before numpy loads).
 Targets (issue 2): streaming median <= 20 us, batch >= 1,000,000 frames/s, both >= 50x plain.
-The population estimator (issue 10; the shipped prior, calibrated on the same set): streaming
-<= 20 us, batch >= 500,000 frames/s, printed as ratios against the paper's estimator.
+The population estimator (issue 10; the shipped prior, calibrated on the same set): calibration
+< 1 s, streaming <= 20 us, batch >= 500,000 frames/s, printed as ratios against the paper's
+estimator.
 """
 
 from __future__ import annotations
@@ -103,6 +104,19 @@ def main() -> None:
     )
 
     population = fit_estimator(calibration, "population")
+    timings = {"paper": [], "population": []}
+    for _ in range(5):
+        for method, spent in timings.items():
+            start = time.perf_counter()
+            fit_estimator(calibration, method)
+            spent.append(time.perf_counter() - start)
+    paper_fit = float(np.median(timings["paper"]))
+    population_fit = float(np.median(timings["population"]))
+    print(f"calibration on {len(calibration):,} samples (median of 5):")
+    print(
+        f"  population {population_fit * 1e3:8.1f} ms   paper {paper_fit * 1e3:8.1f} ms   "
+        f"({population_fit / paper_fit:.2f}x); target < 1 s"
+    )
     latencies_us(population.estimate_frame, stream[:2000])
     paper_parts, population_parts = [], []
     for block in range(20):
