@@ -35,7 +35,7 @@ from glovesim.atomic import atomic_path, atomic_write
 from glovesim.calibration import estimate_recording, fit_estimator
 from glovesim.data import Recording, read_recording
 from glovesim.errors import GlovesimError
-from glovesim.estimators import ESTIMATORS, FitSettings
+from glovesim.estimators import ESTIMATORS, FitSettings, PopulationPrior
 from glovesim.limits import MAX_COHORT, MAX_TRIALS, check_count, check_seed
 from glovesim.outputs import check_outputs, os_error_text
 from glovesim.scoring import COLUMNS, PAPER_TABLE_I, score_recordings
@@ -386,7 +386,7 @@ def split_task_trials(test: Recording, per_pattern: int) -> tuple[Recording, Rec
 
 def _population_priors(
     cohort: Sequence[CohortSubject], pretrain_on: str | Path, seed: int
-) -> Callable[[int], Any]:
+) -> Callable[[int], PopulationPrior]:
     """The prior for subject k: pretrained on every other subject of the cohort (all their
     trials; "others", leave one subject out), or one prior file for everyone."""
     from glovesim.pretraining import PoolSubject, load_prior, pretrain
@@ -399,9 +399,9 @@ def _population_priors(
             "--pretrain-on others needs at least 3 subjects (a pool of 2 for each); give a "
             "PRIOR.json instead"
         )
-    cache: dict[int, Any] = {}
+    cache: dict[int, PopulationPrior] = {}
 
-    def prior_for(k: int) -> Any:
+    def prior_for(k: int) -> PopulationPrior:
         if k not in cache:
             pool = [
                 PoolSubject(other.name, Recording.concatenate([other.calibration, other.test]))
