@@ -121,10 +121,10 @@ class PretrainOptions:
             raise PretrainError(f"restarts must be 1 to 20, not {self.restarts}")
         if self.folds < 2:
             raise PretrainError(f"folds must be at least 2, not {self.folds}")
-        for name in ("blend", "personal_weight"):
+        for name, shown in (("blend", "--blend"), ("personal_weight", "personal_weight")):
             value = getattr(self, name)
             if value is not None and not 0.0 <= value <= 1.0:
-                raise PretrainError(f"{name} must lie in [0, 1], not {value}")
+                raise PretrainError(f"{shown} must lie in [0, 1], not {value}")
 
     def to_dict(self) -> dict[str, Any]:
         return {
