@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from glovesim.atomic import atomic_write
 from glovesim.data import Recording, read_recording
@@ -437,6 +438,18 @@ def pretrain(
     check_samples(
         sum(len(s.recording) for s in pool), "the pool", "pretrain on fewer or shorter recordings"
     )
+    # One BLAS thread: the products are small, and OpenBLAS's spinning worker threads made
+    # the EM seven times slower on a busy 2-core machine.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _pretrain(pool, patterns, seed, options)
+
+
+def _pretrain(
+    pool: Sequence[PoolSubject],
+    patterns: tuple[str, ...],
+    seed: int,
+    options: PretrainOptions,
+) -> PopulationPrior:
     joints = _pool_joints(pool)
     pool = [PoolSubject(s.name, _complete(s.recording, joints)) for s in pool]
     crosstalk = _crosstalk(pool, joints, patterns)
