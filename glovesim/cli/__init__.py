@@ -4,7 +4,7 @@ Each command is a pair: `_<name>_arguments(parser)` declares its arguments and `
 calls one library function and prints its result. Heavy imports (MuJoCo, pyserial) happen
 inside the command that needs them, so `glovesim estimate` starts fast. The families:
 estimation (calibrate, estimate, score), synthetic (synth, sense, experiment), glove (emulate,
-record, teleop), simulation (run).
+record, teleop), simulation (run), evaluation (evaluate).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from glovesim.cli import estimation, glove, simulation, synthetic
+from glovesim.cli import estimation, evaluation, glove, simulation, synthetic
 from glovesim.cli._command import Command
 from glovesim.errors import GlovesimError
 
@@ -25,6 +25,7 @@ COMMANDS: list[Command] = [
     *synthetic.COMMANDS,
     *glove.COMMANDS,
     *simulation.COMMANDS,
+    *evaluation.COMMANDS,
 ]
 
 

@@ -44,6 +44,7 @@ from glovesim.sim.hand import (
     build_scene,
     hand_qpos,
 )
+from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
 
@@ -164,10 +165,16 @@ class ScenarioSetup:
     hand_length_m: float
     hand_pos: np.ndarray
     hand_quat: np.ndarray
+    perturbation: Perturbation = field(default_factory=Perturbation)
 
 
-def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
-    """Frames from the source, the estimator when the source needs one, and the scene."""
+def prepare_scenario(
+    scenario: Scenario, *, perturbation: Perturbation | None = None
+) -> ScenarioSetup:
+    """Frames from the source, the estimator when the source needs one, and the scene; with a
+    `perturbation`, the wrist's approach pose and the object as it asks
+    (glovesim.sim.perturbation)."""
+    perturbation = perturbation or Perturbation()
     frames = glove_frames(scenario.source, scenario.pattern)
     if len(frames) < 2:
         raise GlovesimError(f"{frames.label}: fewer than two glove frames")
@@ -188,6 +195,8 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     object_pos = np.asarray(scenario.object.position)
     hand_pos = object_pos + scale * np.asarray(scenario.hand.offset)
     hand_quat = euler_quat(scenario.hand.euler)
+    if not perturbation.is_identity:
+        hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)
     placement = ObjectPlacement(
         name=scenario.object.name,
         pos=tuple(object_pos),
@@ -195,6 +204,8 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         support=scenario.object.support,
     )
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
+    if not perturbation.is_identity:
+        perturbation.apply_to_object(model, model.body(OBJECT_BODY).id)
     return ScenarioSetup(
         scenario=scenario,
         model=model,
@@ -204,6 +215,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         hand_length_m=hand_length_m,
         hand_pos=hand_pos,
         hand_quat=hand_quat,
+        perturbation=perturbation,
     )
 
 
@@ -249,13 +261,18 @@ def run_scenario(
     log_fps: float | None = LOG_FPS,
     configure: Callable[[mujoco.MjModel], None] | None = None,
     setup: ScenarioSetup | None = None,
+    perturbation: Perturbation | None = None,
 ) -> RunResult:
     """Run one scenario. `configure(model)` may change the compiled model before the run (the
-    benchmark and the tests use it); `log_fps=None` keeps no log (fastest)."""
+    benchmark and the tests use it); `log_fps=None` keeps no log (fastest); `perturbation`
+    moves the wrist and changes the object (glovesim.sim.perturbation; a given `setup` must
+    have been prepared with the same one)."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if setup is not None and perturbation is not None and setup.perturbation != perturbation:
+        raise ValueError("run_scenario: the setup was prepared with another perturbation")
     wall_start = time.perf_counter()
-    setup = setup or prepare_scenario(scenario)
+    setup = setup or prepare_scenario(scenario, perturbation=perturbation)
     setup_s = time.perf_counter() - wall_start
     model = setup.model
     if scenario.physics.timestep_s is not None:

@@ -30,6 +30,7 @@ from glovesim.joints import FINGERS
 
 __all__ = [
     "SOURCE_KINDS",
+    "TIMESTEP_RANGE_S",
     "EstimatorSection",
     "HandSection",
     "ObjectSection",
@@ -41,6 +42,7 @@ __all__ = [
     "SuccessSection",
     "load_scenario",
     "scenario_files",
+    "timestep_problem",
 ]
 
 SOURCE_KINDS: tuple[str, ...] = ("reference", "synthetic", "recording")
@@ -383,16 +385,35 @@ def _success(sec: _Section) -> SuccessSection:
 _CONTROL_DT = 0.01
 
 
+TIMESTEP_RANGE_S: tuple[float, float] = (0.0005, 0.005)
+
+
+def timestep_problem(timestep: float) -> str | None:
+    """Why `timestep` (s) cannot be a physics step, or None: it must lie in TIMESTEP_RANGE_S
+    and divide the control period into whole steps. ([physics].timestep_s and
+    `glovesim evaluate --timestep` both check with it.)"""
+    low, high = TIMESTEP_RANGE_S
+    if not math.isfinite(timestep):
+        return f"expected a finite number, got {timestep}"
+    if timestep < low:
+        return f"must be at least {low}, got {timestep}"
+    if timestep > high:
+        return f"must be at most {high}, got {timestep}"
+    steps = _CONTROL_DT / timestep
+    if abs(steps - round(steps)) > 1e-6:
+        return (
+            f"{timestep} s does not divide the {_CONTROL_DT * 1000:.0f} ms control period "
+            "into whole steps (e.g. 0.002, 0.0025, 0.005)"
+        )
+    return None
+
+
 def _physics(sec: _Section) -> PhysicsSection:
-    timestep = sec.number("timestep_s", None, low=0.0005, high=0.005)
+    timestep = sec.number("timestep_s", None)
     if timestep is not None:
-        steps = _CONTROL_DT / timestep
-        if abs(steps - round(steps)) > 1e-6:
-            raise sec.error(
-                "timestep_s",
-                f"{timestep} s does not divide the {_CONTROL_DT * 1000:.0f} ms control period "
-                "into whole steps (e.g. 0.002, 0.0025, 0.005)",
-            )
+        problem = timestep_problem(timestep)
+        if problem is not None:
+            raise sec.error("timestep_s", problem)
     sec.finish()
     return PhysicsSection(timestep_s=timestep)
 

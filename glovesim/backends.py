@@ -1,0 +1,186 @@
+"""Where the runs of a grid execute: this process, local worker processes, or Ray tasks.
+
+A backend maps a picklable top-level function over picklable items and yields the results as
+they finish (completion order, each with the index of its item), keeping at most a window of
+items in flight: a grid of any size holds bounded memory, and a kill loses only what was in
+flight. The function's result must not depend on which process runs it.
+
+- "local", workers = 1: in this process (no start-up cost, the plainest traceback).
+- "local", workers > 1: concurrent.futures.ProcessPoolExecutor with the forkserver context
+  (spawn where there is none): MuJoCo and fork() do not mix safely.
+- "ray": Ray tasks, on a local Ray started here (`ray.init()`) or on a running cluster
+  (`address`), whose nodes must have glovesim installed. Ray is an optional extra
+  (`pip install glovesim[ray]`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from glovesim.errors import GlovesimError
+
+__all__ = ["BACKENDS", "Backend", "LocalBackend", "RayBackend", "make_backend"]
+
+BACKENDS: tuple[str, ...] = ("local", "ray")
+# Items in flight per worker: enough to keep a worker busy while its last result travels back.
+_WINDOW_PER_WORKER = 2
+MAX_WORKERS = 256
+
+
+class Backend:
+    """A context manager: `with make_backend(...) as backend: backend.imap(fn, items)`."""
+
+    name = "backend"
+
+    @property
+    def parallelism(self) -> int:
+        raise NotImplementedError
+
+    def __enter__(self) -> Backend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release workers (idempotent)."""
+
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
+        """(index, fn(item)) for every item, in completion order."""
+        raise NotImplementedError
+
+
+class LocalBackend(Backend):
+    name = "local"
+
+    def __init__(self, workers: int | None = None) -> None:
+        workers = (os.cpu_count() or 1) if workers is None else workers
+        if not 1 <= workers <= MAX_WORKERS:
+            raise GlovesimError(f"--workers must be between 1 and {MAX_WORKERS}, not {workers}")
+        self.workers = workers
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    @property
+    def parallelism(self) -> int:
+        return self.workers
+
+    def _executor(self) -> concurrent.futures.ProcessPoolExecutor:
+        if self._pool is None:
+            methods = multiprocessing.get_all_start_methods()
+            context = multiprocessing.get_context(
+                "forkserver" if "forkserver" in methods else "spawn"
+            )
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=context
+            )
+        return self._pool
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
+        if self.workers == 1:
+            for index, item in enumerate(items):
+                yield index, fn(item)
+            return
+        pool = self._executor()
+        pending: dict[concurrent.futures.Future, int] = {}
+        source = enumerate(items)
+        window = _WINDOW_PER_WORKER * self.workers
+        try:
+            while True:
+                for index, item in source:
+                    pending[pool.submit(fn, item)] = index
+                    if len(pending) >= window:
+                        break
+                if not pending:
+                    return
+                done, _ = concurrent.futures.wait(
+                    pending, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in done:
+                    yield pending.pop(future), future.result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+class RayBackend(Backend):
+    name = "ray"
+
+    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise GlovesimError(
+                "--backend ray needs Ray: pip install 'glovesim[ray]' (or pip install ray)"
+            ) from None
+        if workers is not None and not 1 <= workers <= MAX_WORKERS:
+            raise GlovesimError(f"--workers must be between 1 and {MAX_WORKERS}, not {workers}")
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            options: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": False,
+                "logging_level": "ERROR",
+            }
+            if address is None:
+                # A local Ray of `workers` CPUs (default: the machine's).
+                options["num_cpus"] = workers or os.cpu_count() or 1
+            try:
+                ray.init(address=address, **options)
+            except (ConnectionError, ValueError, RuntimeError) as error:
+                raise GlovesimError(
+                    f"cannot start or reach Ray ({address or 'local'}): {error}"
+                ) from None
+            self._started = True
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.workers = max(1, min(cpus, workers) if workers else cpus)
+
+    @property
+    def parallelism(self) -> int:
+        return self.workers
+
+    def close(self) -> None:
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+
+    def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
+        ray = self._ray
+        task = ray.remote(num_cpus=1)(fn)
+        pending: dict[Any, int] = {}
+        source = enumerate(items)
+        window = _WINDOW_PER_WORKER * self.workers
+        try:
+            while True:
+                for index, item in source:
+                    pending[task.remote(item)] = index
+                    if len(pending) >= window:
+                        break
+                if not pending:
+                    return
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    yield pending.pop(ref), ray.get(ref)
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+
+def make_backend(name: str, workers: int | None = None, address: str | None = None) -> Backend:
+    """A backend by name (BACKENDS); `address` only with "ray"."""
+    if name not in BACKENDS:
+        raise GlovesimError(f"--backend must be one of {', '.join(BACKENDS)}, not '{name}'")
+    if name == "ray":
+        return RayBackend(address, workers)
+    if address is not None:
+        raise GlovesimError("--address names a Ray cluster; it needs --backend ray")
+    return LocalBackend(workers)
