@@ -155,14 +155,14 @@ class RayBackend(Backend):
 
     def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
         ray = self._ray
-        task = ray.remote(num_cpus=1)(fn)
+        task = ray.remote(num_cpus=1)(_apply)
         pending: dict[Any, int] = {}
         source = enumerate(items)
         window = _WINDOW_PER_WORKER * self.workers
         try:
             while True:
                 for index, item in source:
-                    pending[task.remote(item)] = index
+                    pending[task.remote(fn, item)] = index
                     if len(pending) >= window:
                         break
                 if not pending:
@@ -173,6 +173,11 @@ class RayBackend(Backend):
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
+
+
+def _apply(fn: Callable[[Any], Any], item: Any) -> Any:
+    """fn(item), as a Ray task (Ray wants a Python function; fn may be a builtin)."""
+    return fn(item)
 
 
 def make_backend(name: str, workers: int | None = None, address: str | None = None) -> Backend:

@@ -61,7 +61,7 @@ MAX_DRAWS = 100
 MAX_CELLS = 20000
 # Cells sharing a calibration (subject, seed, method) go to one worker together, up to this
 # many: each process calibrates a subject once (glovesim.sources caches it).
-_CHUNK = 10
+_CHUNK = 5
 
 # What identifies a run; then what was drawn; then the outcome; then every other flat field of
 # RunResult.to_dict() in its order (dicts flattened as "key.subkey").
@@ -463,6 +463,13 @@ def _check_results_dir(results_dir: Path, grid: Grid, resume: bool) -> None:
                 )
 
 
+def _leading_columns() -> list[str]:
+    """The columns every row starts with, whatever RunResult.to_dict() adds after them."""
+    from glovesim.sim.perturbation import PERTURBATION_COLUMNS
+
+    return [*IDENTITY_COLUMNS, *PERTURBATION_COLUMNS, *RESULT_COLUMNS]
+
+
 def _chunks(cells: Sequence[Cell]) -> list[list[Cell]]:
     """Neighbouring cells sharing a calibration (subject, seed, method), up to _CHUNK each."""
     chunks: list[list[Cell]] = []
@@ -499,6 +506,12 @@ def evaluate(
     _check_results_dir(results_dir, grid, resume)
     runs_path = results_dir / RUNS_FILE
     header, rows = read_runs(runs_path, repair=True)
+    leading = _leading_columns()
+    if header and header[: len(leading)] != leading:
+        raise EvaluationError(
+            f"{runs_path}: its columns are not this glovesim's ({', '.join(header[:3])}, ...): "
+            "it was written by another version; evaluate into another -o folder"
+        )
     done = {tuple(row[c] for c in _KEY_COLUMNS) for row in rows}
     todo = [cell for cell in grid.cells if cell.key not in done]
     if todo:
