@@ -53,6 +53,12 @@ class Backend:
         """(index, fn(item)) for every item, in completion order."""
         raise NotImplementedError
 
+    def warm_up(self) -> None:
+        """Start every worker and import the simulation in it now, so that what is timed or
+        run next pays no start-up (benchmarks/evaluate.py)."""
+        for _ in self.imap(_warm_worker, range(2 * self.parallelism)):
+            pass
+
 
 class LocalBackend(Backend):
     name = "local"
@@ -173,6 +179,16 @@ class RayBackend(Backend):
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
+
+
+def _warm_worker(_: int) -> None:
+    import time
+
+    from glovesim.sim.hand import build_scene
+
+    build_scene()
+    # Stay busy a moment so that the next item goes to another worker.
+    time.sleep(0.1)
 
 
 def _apply(fn: Callable[[Any], Any], item: Any) -> Any:

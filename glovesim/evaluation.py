@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from glovesim.atomic import atomic_write
+from glovesim.backends import Backend, make_backend
 from glovesim.errors import DataFormatError, GlovesimError
 
 __all__ = [
@@ -470,13 +471,21 @@ def _leading_columns() -> list[str]:
     return [*IDENTITY_COLUMNS, *PERTURBATION_COLUMNS, *RESULT_COLUMNS]
 
 
+def _calibrates(cell: Cell) -> bool:
+    scenario = cell.scenario
+    return scenario.source.kind == "synthetic" and scenario.estimator.calibration == "synthetic"
+
+
 def _chunks(cells: Sequence[Cell]) -> list[list[Cell]]:
-    """Neighbouring cells sharing a calibration (subject, seed, method), up to _CHUNK each."""
+    """Neighbouring cells sharing a synthetic calibration (subject, seed, method), up to
+    _CHUNK each; every other cell alone (the finest balance between workers)."""
     chunks: list[list[Cell]] = []
     for cell in cells:
         last = chunks[-1] if chunks else None
         if (
             last
+            and _calibrates(cell)
+            and _calibrates(last[0])
             and len(last) < _CHUNK
             and (last[0].subject, last[0].seed, last[0].method)
             == (cell.subject, cell.seed, cell.method)
@@ -491,15 +500,16 @@ def evaluate(
     grid: Grid,
     results_dir: str | Path,
     *,
-    backend: str = "local",
+    backend: str | Backend = "local",
     workers: int | None = None,
     address: str | None = None,
     resume: bool = False,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the grid's cells not yet in RESULTS_DIR/runs.csv, append their rows as they finish,
-    and write the summary (returned as summary.json holds it)."""
-    from glovesim.backends import make_backend
+    and write the summary (returned as summary.json holds it). `backend` is a name of
+    glovesim.backends.BACKENDS (started with `workers` / `address` and closed here) or a
+    running Backend (left open: the benchmark keeps one warm across grids)."""
     from glovesim.evaluation_summary import write_summary
 
     results_dir = Path(results_dir)
@@ -519,15 +529,19 @@ def evaluate(
         with atomic_write(results_dir / GRID_FILE) as handle:
             json.dump(grid.settings, handle, indent=2)
             handle.write("\n")
-        with make_backend(backend, workers, address) as runner:
-            _run_cells(runner, todo, _RunsWriter(runs_path, header), progress)
+        writer = _RunsWriter(runs_path, header)
+        if isinstance(backend, Backend):
+            _run_cells(backend, todo, writer, progress)
+        else:
+            with make_backend(backend, workers, address) as runner:
+                _run_cells(runner, todo, writer, progress)
         header, rows = read_runs(runs_path)
     keys = {cell.key for cell in grid.cells}
     in_grid = [row for row in rows if tuple(row[c] for c in _KEY_COLUMNS) in keys]
     return write_summary(results_dir, header, in_grid, grid.settings)
 
 
-def _run_cells(runner, todo: list[Cell], writer: _RunsWriter, progress: bool) -> None:
+def _run_cells(runner: Backend, todo: list[Cell], writer: _RunsWriter, progress: bool) -> None:
     from tqdm import tqdm
 
     chunks = _chunks(todo)

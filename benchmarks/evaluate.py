@@ -1,0 +1,127 @@
+"""Batch evaluation throughput: `glovesim evaluate` on 1 and 2 local workers and on Ray, each
+as a ratio to `glovesim run` over the same scenarios one after the other, in one run.
+
+    python benchmarks/evaluate.py [--subjects 4] [--seed 1] [--repeats 3] [--workers 2] [--no-ray]
+
+The grid: scenarios/ and scenarios/paper/ (reference angles and the paper's estimator, the
+five grasps) x --subjects synthetic people, with seed --seed + repeat. Measured, in this
+order, each repeat:
+  baseline  `glovesim run`'s path (glovesim.sim.runner.run_scenario) on every cell's scenario
+            in this process, one after the other: runs/s.
+  local 1   evaluate(), workers = 1 (in this process; runs.csv and the summary written).
+  local N   evaluate() on N worker processes (forkserver), started and warmed up before the
+            clock starts: start-up excluded.
+  ray N     evaluate() on a local Ray of N CPUs, started and warmed up the same way.
+Each calibrates its synthetic subjects afresh (a new seed per repeat, the in-process cache
+cleared), as a new `glovesim run` would. Printed: runs/s and the ratio to the baseline for
+each, and the Ray overhead per run against local N: ray time / local N time - 1 (target: at
+most 10 %).
+Measurements are interleaved, --repeats times, and the best of each is printed (the machine
+may be shared; a load spike only slows a measurement down).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from glovesim.backends import LocalBackend, RayBackend
+from glovesim.evaluation import build_grid, evaluate
+from glovesim.paths import SCENARIOS_DIR
+
+BASELINE = "baseline: glovesim run, sequential"
+
+
+def _clear_caches() -> None:
+    from glovesim.sources import _synthetic_calibration
+
+    _synthetic_calibration.cache_clear()
+
+
+def _baseline(grid) -> float:
+    from glovesim.sim.runner import run_scenario
+
+    _clear_caches()
+    start = time.perf_counter()
+    for cell in grid.cells:
+        run_scenario(cell.scenario, log_fps=None, perturbation=cell.perturbation)
+    return time.perf_counter() - start
+
+
+def _timed(grid, backend, folder: Path) -> float:
+    _clear_caches()
+    start = time.perf_counter()
+    evaluate(grid, folder, backend=backend, progress=False)
+    return time.perf_counter() - start
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--subjects", type=int, default=4, help="synthetic people (default 4)")
+    parser.add_argument("--seed", type=int, default=1, help="of the first repeat (default 1)")
+    parser.add_argument("--workers", type=int, default=2, help="parallel workers (default 2)")
+    parser.add_argument("--repeats", type=int, default=3, help="best of (default 3)")
+    parser.add_argument("--no-ray", action="store_true", help="skip the Ray measurement")
+    args = parser.parse_args(argv)
+
+    # One seed per repeat: warm workers keep their calibrations, and a repeat must not
+    # profit from the one before.
+    grids = [
+        build_grid(
+            [SCENARIOS_DIR, SCENARIOS_DIR / "paper"], subjects=args.subjects, seeds=[seed]
+        )
+        for seed in range(args.seed, args.seed + args.repeats)
+    ]
+    runs = len(grids[0])
+    print(f"grid: {runs} runs (scenarios/ and scenarios/paper/, {args.subjects} subjects)")
+    names = [BASELINE, "evaluate, local, 1 worker", f"evaluate, local, {args.workers} workers"]
+    ray_name = f"evaluate, ray, {args.workers} CPUs"
+    use_ray = not args.no_ray
+    if use_ray:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            print("ray is not installed: its line is skipped (pip install 'glovesim[ray]')")
+            use_ray = False
+    times: dict[str, list[float]] = {name: [] for name in [*names, *([ray_name] * use_ray)]}
+    with contextlib.ExitStack() as stack, tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        one = stack.enter_context(LocalBackend(1))
+        local = stack.enter_context(LocalBackend(args.workers))
+        local.warm_up()
+        ray_backend = None
+        if use_ray:
+            ray_backend = stack.enter_context(RayBackend(workers=args.workers))
+            ray_backend.warm_up()
+        # Interleaved repeats, best of each: the machine may be shared, and a load spike only
+        # ever slows a measurement down.
+        for repeat, grid in enumerate(grids):
+            times[BASELINE].append(_baseline(grid))
+            times[names[1]].append(_timed(grid, one, folder / f"one{repeat}"))
+            times[names[2]].append(_timed(grid, local, folder / f"local{repeat}"))
+            if ray_backend is not None:
+                times[ray_name].append(_timed(grid, ray_backend, folder / f"ray{repeat}"))
+    best = {name: min(values) for name, values in times.items()}
+    base = best[BASELINE]
+    width = max(len(name) for name in best)
+    for name, seconds in best.items():
+        print(
+            f"  {name:<{width}}  {runs / seconds:6.2f} runs/s  {seconds:6.2f} s  "
+            f"x{base / seconds:.2f} vs the baseline"
+        )
+    if use_ray:
+        overhead = best[ray_name] / best[names[2]] - 1.0
+        verdict = "within" if overhead <= 0.10 else "OVER"
+        print(
+            f"  Ray overhead per run vs {args.workers} local workers (start-up excluded): "
+            f"{100 * overhead:+.1f} % ({verdict} the 10 % target)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
