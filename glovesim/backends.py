@@ -149,6 +149,8 @@ class RayBackend(Backend):
             self._started = True
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = max(1, min(cpus, workers) if workers else cpus)
+        # On a cluster, --workers caps the tasks at once; a local Ray has only its own CPUs.
+        self._window = self.workers if (address and workers) else _WINDOW_PER_WORKER * self.workers
 
     @property
     def parallelism(self) -> int:
@@ -164,7 +166,7 @@ class RayBackend(Backend):
         task = ray.remote(num_cpus=1)(_apply)
         pending: dict[Any, int] = {}
         source = enumerate(items)
-        window = _WINDOW_PER_WORKER * self.workers
+        window = self._window
         try:
             while True:
                 for index, item in source:

@@ -54,6 +54,12 @@ def scenarios(tmp_path: Path) -> Path:
     return folder
 
 
+@pytest.fixture
+def mixed(scenarios: Path, tmp_path: Path) -> list[str]:
+    """Two reference scenarios and one through the estimator (calibrated in each worker)."""
+    return [str(scenarios), str(short_copy(SCENARIOS_DIR / "paper" / "tripod.toml", tmp_path))]
+
+
 def rows_of(folder: Path) -> list[dict[str, str]]:
     """runs.csv rows without the timing columns, sorted: what must not depend on the run."""
     header, rows = read_runs(folder / "runs.csv")
@@ -65,37 +71,39 @@ def evaluate(*args: str) -> int:
     return main(["evaluate", *args])
 
 
-def test_rows_are_the_same_for_one_and_two_workers(scenarios: Path, tmp_path: Path, capsys) -> None:
-    grid = [str(scenarios), "--seeds", "1,2", "--perturb", PERTURB]
+def test_rows_are_the_same_for_one_and_two_workers(mixed, tmp_path: Path, capsys) -> None:
+    grid = [*mixed, "--seeds", "1,2", "--perturb", PERTURB]
     assert evaluate(*grid, "--workers", "1", "-o", str(tmp_path / "one")) == 0
     assert "| power | reference |" in capsys.readouterr().out
     assert evaluate(*grid, "--workers", "2", "-o", str(tmp_path / "two"), "--json") == 0
     summary = json.loads(capsys.readouterr().out)
     one, two = rows_of(tmp_path / "one"), rows_of(tmp_path / "two")
-    assert len(one) == 4 and one == two
+    assert len(one) == 6 and one == two
     header, rows = read_runs(tmp_path / "one" / "runs.csv")
     assert header[: len(IDENTITY_COLUMNS)] == list(IDENTITY_COLUMNS)
     assert set(PERTURBATION_COLUMNS) | set(RESULT_COLUMNS) <= set(header)
     assert "phase_times_s.hold" in header and "source" not in header
     # Every cell of the grid, once; the perturbations differ between cells.
-    assert sorted((r["scenario"], r["seed"]) for r in rows) == [
-        ("power", "1"), ("power", "2"), ("tripod", "1"), ("tripod", "2"),
+    assert sorted((r["scenario"], r["seed"], r["method"]) for r in rows) == [
+        ("power", "1", ""), ("power", "2", ""), ("tripod", "1", ""), ("tripod", "2", ""),
+        ("tripod_paper", "1", "paper"), ("tripod_paper", "2", "paper"),
     ]  # fmt: skip
+    # One perturbation per grasp, subject and seed: the estimator meets the reference's.
     assert len({r["wrist_dx_mm"] for r in rows}) == 4
-    assert all(r["method"] == "" and r["subject"] == "average" for r in rows)
+    assert all(r["subject"] == "average" for r in rows)
     # The summary: the file, what --json printed, one group per grasp.
     assert summary == json.loads((tmp_path / "two" / "summary.json").read_text())
     assert [(g["grasp"], g["method"], g["runs"]) for g in summary["groups"]] == [
-        ("power", "reference", 2), ("tripod", "reference", 2),
+        ("power", "reference", 2), ("tripod", "paper", 2), ("tripod", "reference", 2),
     ]  # fmt: skip
     assert summary["grid"]["perturb"] == PERTURB
     for name in ("summary.md", "summary.png"):
         assert (tmp_path / "two" / name).stat().st_size > 0
 
 
-def test_rows_are_the_same_under_ray(scenarios: Path, tmp_path: Path) -> None:
+def test_rows_are_the_same_under_ray(mixed, tmp_path: Path) -> None:
     pytest.importorskip("ray")
-    grid = [str(scenarios), "--seeds", "1,2", "--perturb", PERTURB]
+    grid = [*mixed, "--seeds", "1,2", "--perturb", PERTURB]
     assert evaluate(*grid, "--workers", "1", "-o", str(tmp_path / "local")) == 0
     assert evaluate(*grid, "--backend", "ray", "--workers", "2", "-o", str(tmp_path / "ray")) == 0
     assert rows_of(tmp_path / "local") == rows_of(tmp_path / "ray")

@@ -53,7 +53,8 @@ def _evaluate_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         metavar="N",
-        help="local worker processes (default: the machine's cores); with Ray, at most N CPUs",
+        help="local worker processes (default: the machine's cores); with Ray, the local Ray's "
+        "CPUs, or on a cluster (--address) at most N tasks at once",
     )
     parser.add_argument(
         "--backend", choices=("local", "ray"), default="local", help="where runs execute"
