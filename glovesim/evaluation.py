@@ -196,9 +196,11 @@ def build_grid(
     perturb: str | None = None,
     draws: int = 1,
     timestep_s: float | None = None,
+    allow_outside: bool = False,
 ) -> Grid:
     """Validate the scenarios and the flags, and list the cells (scenario-major within each
-    subject, seed and method, so that runs sharing a calibration are neighbours)."""
+    subject, seed and method, so that runs sharing a calibration are neighbours).
+    `allow_outside` lets the scenarios read files outside their folder (as `glovesim run`)."""
     from glovesim.sim.perturbation import PerturbationSpec
     from glovesim.sim.scenario import (
         PhysicsSection,
@@ -225,7 +227,7 @@ def build_grid(
     files: list[Path] = []
     for path in paths:
         files.extend(scenario_files(path))
-    scenarios = [load_scenario(file) for file in files]
+    scenarios = [load_scenario(file, allow_outside=allow_outside) for file in files]
     names: dict[str, Path] = {}
     for scenario, file in zip(scenarios, files, strict=True):
         if scenario.name in names:

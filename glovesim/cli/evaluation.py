@@ -69,6 +69,11 @@ def _evaluate_arguments(parser: argparse.ArgumentParser) -> None:
         "--resume", action="store_true", help="skip the runs RESULTS_DIR/runs.csv already holds"
     )
     parser.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    parser.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="let the scenarios read files outside their folder and the packaged assets",
+    )
 
 
 def _subjects(text: str | None) -> int | list[str] | None:
@@ -101,6 +106,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         perturb=args.perturb,
         draws=args.draws,
         timestep_s=args.timestep,
+        allow_outside=args.allow_outside,
     )
     summary = evaluate(
         grid,
