@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from glovesim.atomic import atomic_path, atomic_write
+from glovesim.evaluation import IDENTITY_COLUMNS
 from glovesim.sim.perturbation import PERTURBATION_COLUMNS
 
 __all__ = [
@@ -34,18 +35,7 @@ REFERENCE_METHOD = "reference"
 # The two-sided 95 % normal quantile.
 _Z95 = 1.959963984540054
 # Columns that are neither metrics nor outcomes: no medians for them.
-_NOT_METRICS = (
-    "scenario",
-    "path",
-    "grasp",
-    "subject",
-    "seed",
-    "method",
-    "draw",
-    "success",
-    "reason",
-    *PERTURBATION_COLUMNS,
-)
+_NOT_METRICS = (*IDENTITY_COLUMNS, "success", "reason", *PERTURBATION_COLUMNS)
 
 
 def wilson_interval(successes: int, trials: int, z: float = _Z95) -> tuple[float, float]:

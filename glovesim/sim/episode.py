@@ -61,6 +61,7 @@ from glovesim.sim.hand import (
     OBJECT_HOLD,
     HandActuators,
     hand_qpos,
+    subtree_bodies,
 )
 from glovesim.sim.perturbation import Perturbation
 
@@ -364,13 +365,7 @@ def _warning_names(data: mujoco.MjData, before: np.ndarray) -> str:
 
 def _body_geoms(model: mujoco.MjModel, root: int) -> np.ndarray:
     """Mask over geoms of `root` and its descendants."""
-    inside = np.zeros(model.nbody, dtype=bool)
-    for b in range(model.nbody):
-        a = b
-        while a > 0 and a != root:
-            a = int(model.body_parentid[a])
-        inside[b] = a == root
-    return inside[model.geom_bodyid]
+    return subtree_bodies(model, root)[model.geom_bodyid]
 
 
 # --- the episode -------------------------------------------------------------------------------

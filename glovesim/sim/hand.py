@@ -42,6 +42,7 @@ __all__ = [
     "hand_qpos",
     "load_scene_spec",
     "scale_hand",
+    "subtree_bodies",
 ]
 
 HAND_XML: Path = MJCF_DIR / "hand.xml"
@@ -231,6 +232,18 @@ def build_scene(
         return spec.compile()
     except Exception as error:
         raise SimulationError(f"the scene does not compile: {error}") from None
+
+
+def subtree_bodies(model: mujoco.MjModel, root: int) -> np.ndarray:
+    """Mask over the model's bodies: `root` and its descendants (index geoms with
+    `mask[model.geom_bodyid]`)."""
+    inside = np.zeros(model.nbody, dtype=bool)
+    for body in range(model.nbody):
+        ancestor = body
+        while ancestor > 0 and ancestor != root:
+            ancestor = int(model.body_parentid[ancestor])
+        inside[body] = ancestor == root
+    return inside
 
 
 def hand_qpos(model: mujoco.MjModel, qpos: np.ndarray, angles_deg: Mapping[str, float]) -> None:

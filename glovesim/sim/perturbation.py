@@ -110,12 +110,9 @@ class Perturbation:
     def apply_to_object(self, model: mujoco.MjModel, object_body: int) -> None:
         """Scale the mass and inertia of `object_body` and its descendants, and the friction of
         their geoms, in the compiled model."""
-        inside = np.zeros(model.nbody, dtype=bool)
-        for body in range(model.nbody):
-            ancestor = body
-            while ancestor > 0 and ancestor != object_body:
-                ancestor = int(model.body_parentid[ancestor])
-            inside[body] = ancestor == object_body
+        from glovesim.sim.hand import subtree_bodies
+
+        inside = subtree_bodies(model, object_body)
         if self.mass_scale != 1.0:
             model.body_mass[inside] *= self.mass_scale
             model.body_inertia[inside] *= self.mass_scale
