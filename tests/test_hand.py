@@ -149,3 +149,15 @@ def test_an_unusable_mujoco_gl_is_a_user_error():
     )
     assert result.returncode == 2
     assert "MUJOCO_GL" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_subtree_bodies_is_a_body_and_its_descendants() -> None:
+    from glovesim.sim.hand import ObjectPlacement, subtree_bodies
+
+    model = build_scene(placement=ObjectPlacement("can", (0.45, 0.0, 0.781)))
+    palm = subtree_bodies(model, model.body("palm").id)
+    assert palm[model.body("index_distal").id] and palm[model.body("palm").id]
+    assert not palm[model.body("object").id] and not palm[0]
+    can = subtree_bodies(model, model.body("object").id)
+    assert can.sum() == 1 and can[model.body("object").id]
+    assert subtree_bodies(model, 0).all()
