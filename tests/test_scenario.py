@@ -251,3 +251,13 @@ def test_without_a_file_paths_are_confined_to_the_working_directory(
     with pytest.raises(ScenarioError, match=r"^<dict>: \[source\]\.file: '\.\./session\.csv'"):
         parse_scenario(payload, "<dict>")
     assert parse_scenario(payload, "<dict>", allow_outside=True).source.file
+
+
+def test_timestep_problem_is_the_one_check_of_a_physics_step() -> None:
+    from glovesim.sim.scenario import timestep_problem
+
+    assert timestep_problem(0.002) is None and timestep_problem(0.005) is None
+    assert "does not divide" in timestep_problem(0.003)
+    assert "at least" in timestep_problem(0.0001)
+    assert "at most" in timestep_problem(0.01)
+    assert "finite" in timestep_problem(float("nan"))
