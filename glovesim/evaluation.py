@@ -16,6 +16,7 @@ aside (TIMING_COLUMNS), whatever the backend, the worker count or the order.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
@@ -25,13 +26,17 @@ import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from glovesim.atomic import atomic_write
 from glovesim.backends import Backend, make_backend
 from glovesim.errors import DataFormatError, GlovesimError
+
+if TYPE_CHECKING:  # both import MuJoCo, which the grid's bookkeeping does not need
+    from glovesim.sim.perturbation import Perturbation
+    from glovesim.sim.scenario import Scenario
 
 __all__ = [
     "IDENTITY_COLUMNS",
@@ -54,6 +59,7 @@ __all__ = [
 
 RUNS_FILE = "runs.csv"
 GRID_FILE = "grid.json"
+LOCK_FILE = ".lock"
 # Bounds: a grid is a few thousand runs of seconds each, not an accident of a typo.
 MAX_SUBJECTS = 100
 MAX_SEEDS = 100
@@ -99,12 +105,12 @@ class Cell:
     """One run of a grid: the scenario as it runs (subject, seed, method and time step already
     replaced), and what identifies it in runs.csv. method is "" for a reference source."""
 
-    scenario: Any  # glovesim.sim.scenario.Scenario (not imported here: it imports MuJoCo)
+    scenario: Scenario
     subject: str
     seed: int
     method: str
     draw: int
-    perturbation: Any  # glovesim.sim.perturbation.Perturbation
+    perturbation: Perturbation
 
     @property
     def key(self) -> tuple[str, str, str, str, str]:
@@ -202,12 +208,7 @@ def build_grid(
     subject, seed and method, so that runs sharing a calibration are neighbours).
     `allow_outside` lets the scenarios read files outside their folder (as `glovesim run`)."""
     from glovesim.sim.perturbation import PerturbationSpec
-    from glovesim.sim.scenario import (
-        PhysicsSection,
-        load_scenario,
-        scenario_files,
-        timestep_problem,
-    )
+    from glovesim.sim.scenario import load_scenario, scenario_files, timestep_problem
 
     if not paths:
         raise EvaluationError("name at least one scenario file or folder")
@@ -258,7 +259,7 @@ def build_grid(
         for subject in cell_subjects:
             for seed in seed_list or [source.seed]:
                 for method in cell_methods:
-                    variant = _variant(scenario, subject, seed, method, timestep_s, PhysicsSection)
+                    variant = _variant(scenario, subject, seed, method, timestep_s)
                     for draw in range(draws):
                         rng = _perturbation_seed(seed, draw, scenario.grasp, subject)
                         cells.append(Cell(variant, subject, seed, method, draw, spec.draw(rng)))
@@ -280,7 +281,12 @@ def build_grid(
     return Grid(cells=tuple(cells), settings=settings)
 
 
-def _variant(scenario, subject: str, seed: int, method: str, timestep_s, physics_section):
+def _variant(
+    scenario: Scenario, subject: str, seed: int, method: str, timestep_s: float | None
+) -> Scenario:
+    """The scenario with a cell's subject, seed, method and time step."""
+    from glovesim.sim.scenario import PhysicsSection
+
     source = scenario.source
     changes: dict[str, Any] = {}
     if source.kind != "recording":
@@ -290,7 +296,7 @@ def _variant(scenario, subject: str, seed: int, method: str, timestep_s, physics
     if method:
         changes["estimator"] = dataclasses.replace(scenario.estimator, method=method)
     if timestep_s is not None:
-        changes["physics"] = physics_section(timestep_s=float(timestep_s))
+        changes["physics"] = PhysicsSection(timestep_s=float(timestep_s))
     return dataclasses.replace(scenario, **changes)
 
 
@@ -517,30 +523,68 @@ def evaluate(
     results_dir = Path(results_dir)
     _check_results_dir(results_dir, grid, resume)
     runs_path = results_dir / RUNS_FILE
-    header, rows = read_runs(runs_path, repair=True)
+    header, rows = _existing_runs(runs_path, repair=False)
+    if _todo(grid, rows):
+        with contextlib.ExitStack() as stack:
+            # The backend first: a bad --workers or a missing Ray writes nothing.
+            runner = (
+                backend
+                if isinstance(backend, Backend)
+                else stack.enter_context(make_backend(backend, workers, address))
+            )
+            results_dir.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(_exclusive(results_dir))
+            header, rows = _existing_runs(runs_path, repair=True)
+            todo = _todo(grid, rows)
+            with atomic_write(results_dir / GRID_FILE) as handle:
+                json.dump(grid.settings, handle, indent=2)
+                handle.write("\n")
+            _run_cells(runner, todo, _RunsWriter(runs_path, header), progress)
+        header, rows = read_runs(runs_path)
+    keys = {cell.key for cell in grid.cells}
+    in_grid = [row for row in rows if _row_key(row) in keys]
+    return write_summary(results_dir, header, in_grid, grid.settings)
+
+
+def _row_key(row: dict[str, str]) -> tuple[str, ...]:
+    return tuple(row[c] for c in _KEY_COLUMNS)
+
+
+def _todo(grid: Grid, rows: Sequence[dict[str, str]]) -> list[Cell]:
+    done = {_row_key(row) for row in rows}
+    return [cell for cell in grid.cells if cell.key not in done]
+
+
+def _existing_runs(path: Path, *, repair: bool) -> tuple[list[str], list[dict[str, str]]]:
+    """read_runs, refusing a runs.csv that does not start with this glovesim's columns."""
+    header, rows = read_runs(path, repair=repair)
     leading = _leading_columns()
     if header and header[: len(leading)] != leading:
         raise EvaluationError(
-            f"{runs_path}: its columns are not this glovesim's ({', '.join(header[:3])}, ...): "
+            f"{path}: its columns are not this glovesim's ({', '.join(header[:3])}, ...): "
             "it was written by another version; evaluate into another -o folder"
         )
-    done = {tuple(row[c] for c in _KEY_COLUMNS) for row in rows}
-    todo = [cell for cell in grid.cells if cell.key not in done]
-    if todo:
-        results_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_write(results_dir / GRID_FILE) as handle:
-            json.dump(grid.settings, handle, indent=2)
-            handle.write("\n")
-        writer = _RunsWriter(runs_path, header)
-        if isinstance(backend, Backend):
-            _run_cells(backend, todo, writer, progress)
-        else:
-            with make_backend(backend, workers, address) as runner:
-                _run_cells(runner, todo, writer, progress)
-        header, rows = read_runs(runs_path)
-    keys = {cell.key for cell in grid.cells}
-    in_grid = [row for row in rows if tuple(row[c] for c in _KEY_COLUMNS) in keys]
-    return write_summary(results_dir, header, in_grid, grid.settings)
+    return header, rows
+
+
+@contextlib.contextmanager
+def _exclusive(results_dir: Path) -> Iterator[None]:
+    """Hold RESULTS_DIR for one evaluate at a time (two resumes at once would run the same
+    cells twice). An advisory lock the system drops when the process dies, even by SIGKILL;
+    where there is no fcntl (Windows) it is not taken."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(results_dir / LOCK_FILE, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise EvaluationError(
+                f"{results_dir}: another glovesim evaluate is writing into it"
+            ) from None
+        yield
 
 
 def _run_cells(runner: Backend, todo: list[Cell], writer: _RunsWriter, progress: bool) -> None:

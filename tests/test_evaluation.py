@@ -243,3 +243,14 @@ def test_without_ray_the_ray_backend_exits_2(scenarios: Path, tmp_path: Path, ca
     assert evaluate(str(scenarios), "-o", str(tmp_path / "out"), "--backend", "ray") == 2
     err = capsys.readouterr().err
     assert "pip install" in err and len(err.strip().splitlines()) == 1
+
+
+def test_two_evaluations_never_write_one_folder_at_once(scenarios: Path, tmp_path: Path, capsys):
+    fcntl = pytest.importorskip("fcntl")
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / ".lock", "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another evaluate holds it
+        assert evaluate(str(scenarios / "tripod.toml"), "-o", str(out), "--workers", "1") == 2
+        assert "another glovesim evaluate" in capsys.readouterr().err
+    assert evaluate(str(scenarios / "tripod.toml"), "-o", str(out), "--workers", "1") == 0
