@@ -164,7 +164,7 @@ def plot_summary(summary: dict[str, Any], path: str | Path) -> None:
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("success rate")
     ax.set_title(f"{summary['runs']} runs, Wilson 95 % intervals", fontsize=9)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
