@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import tempfile
 import time
@@ -34,6 +35,13 @@ from glovesim.evaluation import build_grid, evaluate
 from glovesim.paths import SCENARIOS_DIR
 
 BASELINE = "baseline: glovesim run, sequential"
+
+
+def _load() -> str:
+    try:
+        return f"{os.getloadavg()[0]:.1f}"
+    except OSError:
+        return "?"
 
 
 def _clear_caches() -> None:
@@ -71,13 +79,12 @@ def main(argv: list[str] | None = None) -> int:
     # One seed per repeat: warm workers keep their calibrations, and a repeat must not
     # profit from the one before.
     grids = [
-        build_grid(
-            [SCENARIOS_DIR, SCENARIOS_DIR / "paper"], subjects=args.subjects, seeds=[seed]
-        )
+        build_grid([SCENARIOS_DIR, SCENARIOS_DIR / "paper"], subjects=args.subjects, seeds=[seed])
         for seed in range(args.seed, args.seed + args.repeats)
     ]
     runs = len(grids[0])
     print(f"grid: {runs} runs (scenarios/ and scenarios/paper/, {args.subjects} subjects)")
+    load_before = _load()
     names = [BASELINE, "evaluate, local, 1 worker", f"evaluate, local, {args.workers} workers"]
     ray_name = f"evaluate, ray, {args.workers} CPUs"
     use_ray = not args.no_ray
@@ -106,6 +113,10 @@ def main(argv: list[str] | None = None) -> int:
             if ray_backend is not None:
                 times[ray_name].append(_timed(grid, ray_backend, folder / f"ray{repeat}"))
     best = {name: min(values) for name, values in times.items()}
+    print(
+        f"load average {load_before} before, {_load()} after, on {os.cpu_count()} cores: other "
+        "processes' load leaves the workers less than a core each"
+    )
     base = best[BASELINE]
     width = max(len(name) for name in best)
     for name, seconds in best.items():
