@@ -113,10 +113,8 @@ def main(argv: list[str] | None = None) -> int:
             if ray_backend is not None:
                 times[ray_name].append(_timed(grid, ray_backend, folder / f"ray{repeat}"))
     best = {name: min(values) for name, values in times.items()}
-    print(
-        f"load average {load_before} before, {_load()} after, on {os.cpu_count()} cores: other "
-        "processes' load leaves the workers less than a core each"
-    )
+    # Other processes' load (the machine may be shared) bounds what parallel workers can gain.
+    print(f"load average {load_before} before, {_load()} after, on {os.cpu_count()} cores")
     base = best[BASELINE]
     width = max(len(name) for name in best)
     for name, seconds in best.items():
