@@ -19,6 +19,7 @@ import numpy as np
 
 from glovesim.errors import GlovesimError
 from glovesim.joints import JOINT_NAMES
+from glovesim.outputs import check_outputs
 from glovesim.sim.episode import (
     CONTROL_DT,
     LOG_FPS,
@@ -215,6 +216,8 @@ def run_path(
     if render is not None and len(files) != 1:
         raise GlovesimError(f"--render takes one scenario file, {path} holds {len(files)}")
     scenarios = [load_scenario(file, allow_outside=allow_outside) for file in files]
+    if render is not None:
+        check_outputs([render], scenarios[0].input_files())
     results = [run_scenario(s, log_fps=LOG_FPS if render else None) for s in scenarios]
     if render is not None:
         render_result(results[0], render)

@@ -30,6 +30,7 @@ from typing import Any
 
 from glovesim.errors import ScenarioError
 from glovesim.joints import FINGERS
+from glovesim.limits import MAX_SCENARIO_BYTES
 from glovesim.paths import packaged_scenario
 from glovesim.sim.confinement import allowed_roots, check_mjcf, confine
 
@@ -171,6 +172,16 @@ class Scenario:
     @property
     def pattern(self) -> str:
         return self.source.pattern or self.grasp
+
+    def input_files(self) -> list[Path]:
+        """The files this scenario reads: itself, its recording, calibration and object MJCF
+        (an output must not be one of them, glovesim.outputs.check_outputs)."""
+        files = [self.path, self.source.file]
+        if self.estimator.calibration != "synthetic":
+            files.append(Path(self.estimator.calibration))
+        if self.object.name.endswith(".xml"):
+            files.append(Path(self.object.name))
+        return [Path(f) for f in files if f is not None]
 
 
 class _Section:
@@ -504,17 +515,27 @@ def load_scenario(path: str | Path, *, allow_outside: bool = False) -> Scenario:
     path = _named(Path(path))
     where = str(path)
     try:
-        text = path.read_bytes().decode("utf-8")
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_SCENARIO_BYTES + 1)
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{where}: larger than {MAX_SCENARIO_BYTES // 1024} kB: not a scenario"
+            )
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise ScenarioError(f"{where}: no such scenario file") from None
     except IsADirectoryError:
         raise ScenarioError(f"{where}: is a directory, not a scenario file") from None
     except UnicodeDecodeError as error:
         raise ScenarioError(f"{where}: not UTF-8 text ({error})") from None
+    except OSError as error:
+        raise ScenarioError(f"{where}: cannot read: {error.strerror or error}") from None
     try:
         payload = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: not valid TOML: nested too deeply") from None
     scenario = parse_scenario(
         payload, where, base=path.resolve().parent, allow_outside=allow_outside
     )
