@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from glovesim.errors import GlovesimError
+from glovesim.limits import check_count
 
 __all__ = ["BACKENDS", "Backend", "LocalBackend", "RayBackend", "make_backend"]
 
@@ -65,8 +66,7 @@ class LocalBackend(Backend):
 
     def __init__(self, workers: int | None = None) -> None:
         workers = (os.cpu_count() or 1) if workers is None else workers
-        if not 1 <= workers <= MAX_WORKERS:
-            raise GlovesimError(f"--workers must be between 1 and {MAX_WORKERS}, not {workers}")
+        check_count(workers, "--workers", high=MAX_WORKERS)
         self.workers = workers
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
 
@@ -127,8 +127,8 @@ class RayBackend(Backend):
             raise GlovesimError(
                 "--backend ray needs Ray: pip install 'glovesim[ray]' (or pip install ray)"
             ) from None
-        if workers is not None and not 1 <= workers <= MAX_WORKERS:
-            raise GlovesimError(f"--workers must be between 1 and {MAX_WORKERS}, not {workers}")
+        if workers is not None:
+            check_count(workers, "--workers", high=MAX_WORKERS)
         self._ray = ray
         self._started = False
         if not ray.is_initialized():

@@ -33,6 +33,8 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.backends import Backend, make_backend
 from glovesim.errors import DataFormatError, GlovesimError
+from glovesim.limits import MAX_SUBJECT_NUMBER, MAX_SUBJECTS, check_count, check_seed
+from glovesim.outputs import check_outputs
 
 if TYPE_CHECKING:  # both import MuJoCo, which the grid's bookkeeping does not need
     from glovesim.sim.perturbation import Perturbation
@@ -43,7 +45,6 @@ __all__ = [
     "MAX_CELLS",
     "MAX_DRAWS",
     "MAX_SEEDS",
-    "MAX_SUBJECTS",
     "RESULT_COLUMNS",
     "RUNS_FILE",
     "TIMING_COLUMNS",
@@ -60,10 +61,9 @@ __all__ = [
 RUNS_FILE = "runs.csv"
 GRID_FILE = "grid.json"
 LOCK_FILE = ".lock"
-# Bounds: a grid is a few thousand runs of seconds each, not an accident of a typo.
-MAX_SUBJECTS = 100
-MAX_SEEDS = 100
-MAX_SEED = 2**31 - 1
+# Bounds (beside glovesim.limits' on subjects and seeds): a grid is a few thousand runs of
+# seconds each, not an accident of a typo.
+MAX_SEEDS = 1000
 MAX_DRAWS = 100
 MAX_CELLS = 20000
 # Cells sharing a calibration (subject, seed, method) go to one worker together, up to this
@@ -135,10 +135,7 @@ def subject_names(subjects: int | Sequence[str] | None) -> list[str] | None:
     if subjects is None:
         return None
     if isinstance(subjects, int):
-        if not 1 <= subjects <= MAX_SUBJECTS:
-            raise EvaluationError(
-                f"--subjects must be between 1 and {MAX_SUBJECTS}, not {subjects}"
-            )
+        check_count(subjects, "--subjects", high=MAX_SUBJECTS)
         return [f"s{k:02d}" for k in range(1, subjects + 1)]
     names = list(subjects)
     if not names:
@@ -148,8 +145,8 @@ def subject_names(subjects: int | Sequence[str] | None) -> list[str] | None:
             len(name) >= 2 and name[0] == "s" and name[1:].isdigit() and int(name[1:]) > 0
         ):
             raise EvaluationError(f"--subjects: '{name}' is neither 'average' nor sNN (s01, ...)")
-        if name != "average" and int(name[1:]) > MAX_SUBJECTS:
-            raise EvaluationError(f"--subjects: '{name}' is past s{MAX_SUBJECTS}")
+        if name != "average":
+            check_count(int(name[1:]), f"--subjects: '{name}': the number", high=MAX_SUBJECT_NUMBER)
     if len(set(names)) != len(names):
         raise EvaluationError("--subjects: a subject is named twice")
     return names
@@ -162,8 +159,7 @@ def _seeds(seeds: Sequence[int] | None) -> list[int] | None:
     if not 1 <= len(seeds) <= MAX_SEEDS:
         raise EvaluationError(f"--seeds: give 1 to {MAX_SEEDS} seeds, not {len(seeds)}")
     for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-            raise EvaluationError(f"--seeds: {seed!r} is not an integer in 0..{MAX_SEED}")
+        check_seed(seed, "--seeds: each seed")
     if len(set(seeds)) != len(seeds):
         raise EvaluationError("--seeds: a seed is given twice")
     return seeds
@@ -213,8 +209,7 @@ def build_grid(
     if not paths:
         raise EvaluationError("name at least one scenario file or folder")
     spec = PerturbationSpec.parse(perturb)
-    if isinstance(draws, bool) or not isinstance(draws, int) or not 1 <= draws <= MAX_DRAWS:
-        raise EvaluationError(f"--draws must be between 1 and {MAX_DRAWS}, not {draws}")
+    check_count(draws, "--draws", high=MAX_DRAWS)
     if draws > 1 and spec.is_identity:
         raise EvaluationError("--draws needs --perturb: without it every draw is the same run")
     if timestep_s is not None:
@@ -518,10 +513,13 @@ def evaluate(
     and write the summary (returned as summary.json holds it). `backend` is a name of
     glovesim.backends.BACKENDS (started with `workers` / `address` and closed here) or a
     running Backend (left open: the benchmark keeps one warm across grids)."""
-    from glovesim.evaluation_summary import write_summary
+    from glovesim.evaluation_summary import SUMMARY_FILES, write_summary
 
     results_dir = Path(results_dir)
     _check_results_dir(results_dir, grid, resume)
+    # What is written here must not be a file the scenarios read.
+    outputs = [results_dir / name for name in (RUNS_FILE, GRID_FILE, *SUMMARY_FILES)]
+    check_outputs(outputs, {f for cell in grid.cells for f in cell.scenario.input_files()})
     runs_path = results_dir / RUNS_FILE
     header, rows = _existing_runs(runs_path, repair=False)
     if _todo(grid, rows):

@@ -206,7 +206,8 @@ def test_a_results_folder_is_never_mixed_up(scenarios: Path, tmp_path: Path, cap
         (["--perturb", "wrist_mm=5,mass=2:1"], "--perturb mass"),
         (["--perturb", "elbow_mm=5"], "elbow_mm"),
         (["--subjects", "0"], "--subjects"),
-        (["--subjects", "1000"], "--subjects"),
+        (["--subjects", "5000"], "--subjects"),
+        (["--subjects", "s01,s9999999"], "s9999999"),
         (["--subjects", "s01,bob"], "bob"),
         (["--seeds", "1,x"], "--seeds"),
         (["--seeds", "-1"], "--seeds"),
@@ -254,3 +255,12 @@ def test_two_evaluations_never_write_one_folder_at_once(scenarios: Path, tmp_pat
         assert evaluate(str(scenarios / "tripod.toml"), "-o", str(out), "--workers", "1") == 2
         assert "another glovesim evaluate" in capsys.readouterr().err
     assert evaluate(str(scenarios / "tripod.toml"), "-o", str(out), "--workers", "1") == 0
+
+
+def test_an_output_is_never_an_input(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    scenario = short_copy(SCENARIOS_DIR / "tripod.toml", out)
+    sneaky = scenario.rename(out / "grid.json")  # a scenario file under an output's name
+    assert evaluate(str(sneaky), "-o", str(out), "--workers", "1") == 2
+    assert "is also an input" in capsys.readouterr().err
+    assert 'name = "tripod"' in sneaky.read_text()

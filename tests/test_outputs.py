@@ -53,13 +53,13 @@ def test_what_a_path_at_o_is(tmp_path):
 
 def test_every_command_with_an_output_declares_it():
     """A command with -o lists it in Command.outputs, so the same-file check covers it (the
-    experiment's -o is a folder whose files run_experiment checks itself)."""
+    experiment's and evaluate's -o are folders whose files they check themselves)."""
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     for command in COMMANDS:
         child = sub.choices[command.name]
         dests = {a.dest for a in child._actions if "-o" in a.option_strings}
-        if command.name == "experiment":
+        if command.name in ("experiment", "evaluate"):
             continue
         assert dests <= set(command.outputs), command.name
         declared = set(command.inputs) | set(command.outputs)

@@ -130,5 +130,7 @@ COMMANDS: list[Command] = [
         "run a grid of scenarios x subjects x seeds x methods x perturbations: success rates",
         _evaluate_arguments,
         _evaluate,
+        # -o is a folder: evaluate checks the files it writes there against the scenarios'.
+        inputs=("scenarios",),
     ),
 ]
