@@ -6,8 +6,11 @@ items in flight: a grid of any size holds bounded memory, and a kill loses only 
 flight. The function's result must not depend on which process runs it.
 
 - "local", workers = 1: in this process (no start-up cost, the plainest traceback).
-- "local", workers > 1: concurrent.futures.ProcessPoolExecutor with the forkserver context
-  (spawn where there is none): MuJoCo and fork() do not mix safely.
+- "local", workers > 1: concurrent.futures.ProcessPoolExecutor with the spawn context (MuJoCo
+  and fork() do not mix safely), its workers' BLAS single-threaded: N processes on N cores,
+  not N times the BLAS threads (the calibration's small fits ran three times slower with
+  OpenBLAS's threads on a busy 2-core machine). Ray does the same for its workers
+  (OMP_NUM_THREADS=1).
 - "ray": Ray tasks, on a local Ray started here (`ray.init()`) or on a running cluster
   (`address`), whose nodes must have glovesim installed. Ray is an optional extra
   (`pip install glovesim[ray]`).
@@ -30,6 +33,8 @@ BACKENDS: tuple[str, ...] = ("local", "ray")
 # Items in flight per worker: enough to keep a worker busy while its last result travels back.
 _WINDOW_PER_WORKER = 2
 MAX_WORKERS = 256
+# The thread pools of numerical libraries, one thread each in a worker process.
+_SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 class Backend:
@@ -69,6 +74,7 @@ class LocalBackend(Backend):
         check_count(workers, "--workers", high=MAX_WORKERS)
         self.workers = workers
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._saved_env: dict[str, str | None] = {}
 
     @property
     def parallelism(self) -> int:
@@ -76,12 +82,13 @@ class LocalBackend(Backend):
 
     def _executor(self) -> concurrent.futures.ProcessPoolExecutor:
         if self._pool is None:
-            methods = multiprocessing.get_all_start_methods()
-            context = multiprocessing.get_context(
-                "forkserver" if "forkserver" in methods else "spawn"
-            )
+            # Spawned workers take this process's environment when each starts (on demand):
+            # the thread settings stay in place while the pool lives, unless the user set them.
+            self._saved_env = {name: os.environ.get(name) for name in _SINGLE_THREADED}
+            for name, value in _SINGLE_THREADED.items():
+                os.environ.setdefault(name, value)
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=context
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn")
             )
         return self._pool
 
@@ -89,6 +96,11 @@ class LocalBackend(Backend):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            for name, value in self._saved_env.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
 
     def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
         if self.workers == 1:

@@ -47,3 +47,13 @@ def test_bad_backend_flags_are_user_errors() -> None:
 def test_a_worker_error_reaches_the_caller() -> None:
     with make_backend("local", 2) as backend, pytest.raises(ValueError):
         list(backend.imap(math.factorial, [3, -1, 4]))
+
+
+def test_local_workers_run_blas_single_threaded(monkeypatch) -> None:
+    import os
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with make_backend("local", 2) as backend:
+        seen = dict(backend.imap(os.getenv, ["OPENBLAS_NUM_THREADS"] * 4))
+    assert set(seen.values()) == {"1"}
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # this process's environment is restored
