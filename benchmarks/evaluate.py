@@ -14,8 +14,10 @@ order, each repeat:
   ray N     evaluate() on a local Ray of N CPUs, started and warmed up the same way.
 Each calibrates its synthetic subjects afresh (a new seed per repeat, the in-process cache
 cleared), as a new `glovesim run` would. Printed: runs/s and the ratio to the baseline for
-each, and the Ray overhead per run against local N: ray time / local N time - 1 (target: at
-most 10 %).
+each, and the Ray overhead per run against local N (target: at most 10 % of a run): worker time
+not spent inside a run (elapsed x workers - the runs' own wall_s) per run, Ray's minus the
+local workers', as a share of a run's wall time; beside it the plain wall-time ratio, which on a
+loaded machine also measures how much CPU the scheduler gives each backend's workers.
 Measurements are interleaved, --repeats times, and the best of each is printed (the machine
 may be shared; a load spike only slows a measurement down).
 """
@@ -31,7 +33,7 @@ import time
 from pathlib import Path
 
 from glovesim.backends import LocalBackend, RayBackend
-from glovesim.evaluation import build_grid, evaluate
+from glovesim.evaluation import RUNS_FILE, build_grid, evaluate, read_runs
 from glovesim.paths import SCENARIOS_DIR
 
 BASELINE = "baseline: glovesim run, sequential"
@@ -60,11 +62,14 @@ def _baseline(grid) -> float:
     return time.perf_counter() - start
 
 
-def _timed(grid, backend, folder: Path) -> float:
+def _timed(grid, backend, folder: Path) -> tuple[float, float]:
+    """(wall time of the grid, the sum of its runs' own wall_s)."""
     _clear_caches()
     start = time.perf_counter()
     evaluate(grid, folder, backend=backend, progress=False)
-    return time.perf_counter() - start
+    elapsed = time.perf_counter() - start
+    _, rows = read_runs(folder / RUNS_FILE)
+    return elapsed, sum(float(row["wall_s"]) for row in rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
             print("ray is not installed: its line is skipped (pip install 'glovesim[ray]')")
             use_ray = False
     times: dict[str, list[float]] = {name: [] for name in [*names, *([ray_name] * use_ray)]}
+    # Per parallel backend and repeat: worker time not spent inside a run, per run; and the
+    # mean wall time of a run (s).
+    overheads: dict[str, list[float]] = {names[2]: [], ray_name: []}
+    run_times: list[float] = []
     with contextlib.ExitStack() as stack, tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         one = stack.enter_context(LocalBackend(1))
@@ -108,10 +117,14 @@ def main(argv: list[str] | None = None) -> int:
         # ever slows a measurement down.
         for repeat, grid in enumerate(grids):
             times[BASELINE].append(_baseline(grid))
-            times[names[1]].append(_timed(grid, one, folder / f"one{repeat}"))
-            times[names[2]].append(_timed(grid, local, folder / f"local{repeat}"))
-            if ray_backend is not None:
-                times[ray_name].append(_timed(grid, ray_backend, folder / f"ray{repeat}"))
+            times[names[1]].append(_timed(grid, one, folder / f"one{repeat}")[0])
+            for name, backend in ((names[2], local), (ray_name, ray_backend)):
+                if backend is None:
+                    continue
+                elapsed, inside = _timed(grid, backend, folder / f"{backend.name}{repeat}")
+                times[name].append(elapsed)
+                overheads[name].append((elapsed * backend.parallelism - inside) / runs)
+                run_times.append(inside / runs)
     best = {name: min(values) for name, values in times.items()}
     # Other processes' load (the machine may be shared) bounds what parallel workers can gain.
     print(f"load average {load_before} before, {_load()} after, on {os.cpu_count()} cores")
@@ -123,11 +136,25 @@ def main(argv: list[str] | None = None) -> int:
             f"x{base / seconds:.2f} vs the baseline"
         )
     if use_ray:
-        overhead = best[ray_name] / best[names[2]] - 1.0
-        verdict = "within" if overhead <= 0.10 else "OVER"
+        # Where other processes load the machine, how much CPU each worker gets differs by
+        # backend (Ray's workers run in sessions of their own, which Linux's autogroup
+        # scheduler shares out separately), so wall-time ratios mix the backends' overhead
+        # with the scheduler's favour. The overhead proper: worker time not spent inside a
+        # run, elapsed x workers - the runs' own wall_s, per run (the grid's tail, where a
+        # worker waits for the last run, and the summary's writing included, alike for both).
+        local_ms = 1000 * min(overheads[names[2]])
+        ray_ms = 1000 * min(overheads[ray_name])
+        run_ms = 1000 * min(run_times)
+        extra = (ray_ms - local_ms) / run_ms
+        verdict = "within" if extra <= 0.10 else "OVER"
         print(
-            f"  Ray overhead per run vs {args.workers} local workers (start-up excluded): "
-            f"{100 * overhead:+.1f} % ({verdict} the 10 % target)"
+            f"  worker time outside the runs, per run (best of {args.repeats}): local "
+            f"{local_ms:.0f} ms, ray {ray_ms:.0f} ms; a run takes {run_ms:.0f} ms"
+        )
+        print(
+            f"  Ray overhead per run beyond local workers (start-up excluded): "
+            f"{100 * extra:+.1f} % of a run ({verdict} the 10 % target); wall-time ratio "
+            f"ray / local {best[ray_name] / best[names[2]]:.2f}"
         )
     return 0
 
