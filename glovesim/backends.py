@@ -108,25 +108,21 @@ class LocalBackend(Backend):
                 yield index, fn(item)
             return
         pool = self._executor()
-        pending: dict[concurrent.futures.Future, int] = {}
-        source = enumerate(items)
-        window = _WINDOW_PER_WORKER * self.workers
-        try:
-            while True:
-                for index, item in source:
-                    pending[pool.submit(fn, item)] = index
-                    if len(pending) >= window:
-                        break
-                if not pending:
-                    return
-                done, _ = concurrent.futures.wait(
-                    pending, return_when=concurrent.futures.FIRST_COMPLETED
-                )
-                for future in done:
-                    yield pending.pop(future), future.result()
-        finally:
-            for future in pending:
-                future.cancel()
+
+        def first_done(futures: list[concurrent.futures.Future]) -> Iterable[Any]:
+            done, _ = concurrent.futures.wait(
+                futures, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            return done
+
+        yield from _windowed(
+            items,
+            _WINDOW_PER_WORKER * self.workers,
+            submit=lambda item: pool.submit(fn, item),
+            first_done=first_done,
+            result=lambda future: future.result(),
+            cancel=lambda future: future.cancel(),
+        )
 
 
 class RayBackend(Backend):
@@ -176,23 +172,42 @@ class RayBackend(Backend):
     def imap(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
         ray = self._ray
         task = ray.remote(num_cpus=1)(_apply)
-        pending: dict[Any, int] = {}
-        source = enumerate(items)
-        window = self._window
-        try:
-            while True:
-                for index, item in source:
-                    pending[task.remote(fn, item)] = index
-                    if len(pending) >= window:
-                        break
-                if not pending:
-                    return
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    yield pending.pop(ref), ray.get(ref)
-        finally:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+        yield from _windowed(
+            items,
+            self._window,
+            submit=lambda item: task.remote(fn, item),
+            first_done=lambda refs: ray.wait(refs, num_returns=1)[0],
+            result=ray.get,
+            cancel=lambda ref: ray.cancel(ref, force=True),
+        )
+
+
+def _windowed(
+    items: Iterable[Any],
+    window: int,
+    *,
+    submit: Callable[[Any], Any],
+    first_done: Callable[[list[Any]], Iterable[Any]],
+    result: Callable[[Any], Any],
+    cancel: Callable[[Any], Any],
+) -> Iterator[tuple[int, Any]]:
+    """(index, result) of every item, at most `window` submitted and unfinished at a time;
+    what is still pending when the caller stops (an error, a closed generator) is cancelled."""
+    pending: dict[Any, int] = {}
+    source = enumerate(items)
+    try:
+        while True:
+            for index, item in source:
+                pending[submit(item)] = index
+                if len(pending) >= window:
+                    break
+            if not pending:
+                return
+            for handle in first_done(list(pending)):
+                yield pending.pop(handle), result(handle)
+    finally:
+        for handle in pending:
+            cancel(handle)
 
 
 def _warm_worker(_: int) -> None:
