@@ -13,9 +13,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from glovesim.atomic import atomic_write
-from glovesim.data import Recording, normalised_time, read_recording, write_recording
+from glovesim.data import (
+    ESTIMATE_DECIMALS,
+    Recording,
+    normalised_time,
+    read_recording,
+    write_recording_blocks,
+)
 from glovesim.errors import CalibrationError, DataFormatError, GlovesimError
 from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
 from glovesim.estimators.base import CLAMP_MODES
@@ -400,14 +407,29 @@ def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
     )
 
 
+_ESTIMATE_BLOCK = 1 << 13  # rows estimated and written at a time by estimate_file
+
+
 def estimate_file(
     calibration: str | Path, input_csv: str | Path, output: str | Path
 ) -> EstimateReport:
     """`glovesim estimate`: angles for every frame of a recording, written as CSV."""
     estimator = load_calibration(calibration)
-    recording = read_recording(input_csv, require_sensors=True)
-    estimate = estimate_recording(estimator, recording)
-    write_recording(output, estimate)
+    # The estimate carries trial, pattern and t over; reading nothing else halves the cost.
+    recording = read_recording(
+        input_csv, require_sensors=True, columns=("trial", "pattern", "t", *SENSOR_COLUMNS)
+    )
+    # Estimated and written a block of rows at a time: the angles of the whole file never
+    # exist at once (memory: the input's sensors plus one block).
+    blocks = (
+        estimate_recording(estimator, recording.select(slice(start, start + _ESTIMATE_BLOCK)))
+        for start in range(0, len(recording), _ESTIMATE_BLOCK)
+    )
+    # One BLAS thread: the estimator's products are small (a block of 8192 frames), and
+    # OpenBLAS's worker threads spin: on a busy 2-core machine two threads took 2.5x the CPU
+    # time and wall time of one (benchmarks/io.py).
+    with threadpool_limits(limits=1, user_api="blas"):
+        write_recording_blocks(output, blocks, decimals=ESTIMATE_DECIMALS)
     sensors = recording.sensors
     assert sensors is not None
     low, high = estimator.sensor_range.clamp_low, estimator.sensor_range.clamp_high

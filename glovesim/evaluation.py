@@ -331,16 +331,23 @@ def _row(cell: Cell, result: dict[str, Any]) -> dict[str, Any]:
 
 def cell_rows(cells: Sequence[Cell]) -> list[dict[str, Any]] | str:
     """Run cells in this process: their rows, or the one-line message of the user error
-    (a GlovesimError) that stopped one. The function the backends map over."""
+    (a GlovesimError) that stopped one. The function the backends map over.
+
+    BLAS runs single-threaded meanwhile: a backend runs one process per core, and OpenBLAS's
+    spinning threads made the synthetic calibration's small fits three times slower on a busy
+    2-core machine (glovesim.calibration does the same for `glovesim estimate`)."""
+    from threadpoolctl import threadpool_limits
+
     from glovesim.sim.runner import run_scenario
 
     rows = []
-    for cell in cells:
-        try:
-            result = run_scenario(cell.scenario, log_fps=None, perturbation=cell.perturbation)
-        except GlovesimError as error:
-            return f"{cell.scenario.name} (subject {cell.subject}, seed {cell.seed}): {error}"
-        rows.append(_row(cell, result.to_dict()))
+    with threadpool_limits(limits=1, user_api="blas"):
+        for cell in cells:
+            try:
+                result = run_scenario(cell.scenario, log_fps=None, perturbation=cell.perturbation)
+            except GlovesimError as error:
+                return f"{cell.scenario.name} (subject {cell.subject}, seed {cell.seed}): {error}"
+            rows.append(_row(cell, result.to_dict()))
     return rows
 
 

@@ -264,3 +264,23 @@ def test_an_output_is_never_an_input(tmp_path: Path, capsys) -> None:
     assert evaluate(str(sneaky), "-o", str(out), "--workers", "1") == 2
     assert "is also an input" in capsys.readouterr().err
     assert 'name = "tripod"' in sneaky.read_text()
+
+
+def test_runs_use_one_blas_thread(scenarios: Path, monkeypatch) -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    import glovesim.sim.runner as runner
+    from glovesim.evaluation import cell_rows
+
+    seen = []
+    real = runner.run_scenario
+
+    def spy(*args, **kwargs):
+        blas = [
+            p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"
+        ]
+        seen.append(blas)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "run_scenario", spy)
+    rows = cell_rows(build_grid([scenarios / "tripod.toml"]).cells)
+    assert len(rows) == 1 and seen[0] and set(seen[0]) == {1}
