@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 
 import pytest
@@ -57,10 +58,20 @@ def test_every_command_with_an_output_declares_it():
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     for command in COMMANDS:
-        child = sub.choices[command.name]
-        dests = {a.dest for a in child._actions if "-o" in a.option_strings}
+        actions = _actions(sub.choices[command.name])
+        dests = {a.dest for a in actions if "-o" in a.option_strings}
         if command.name in ("experiment", "evaluate"):
             continue
         assert dests <= set(command.outputs), command.name
         declared = set(command.inputs) | set(command.outputs)
-        assert declared <= {a.dest for a in child._actions}, command.name
+        assert declared <= {a.dest for a in actions}, command.name
+
+
+def _actions(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """A parser's actions and those of its sub-commands (`glovesim import west|csv|mat`)."""
+    actions = list(parser._actions)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                actions.extend(_actions(child))
+    return actions
