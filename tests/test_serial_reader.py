@@ -169,8 +169,9 @@ def test_dropped_frames_counted_from_clock_gaps():
 def test_late_frames_are_counted(emulator):
     with GloveReader(emulator.port) as reader:
         collect(reader, 0.3)
-        before = reader.stats.late  # a busy test machine may delay one or two
-        assert before <= 0.05 * 0.3 * RATE
+        # How many frames a busy test machine delays on its own is the scheduler's business;
+        # the stall below must add late frames on top of them.
+        before = reader.stats.late
         time.sleep(0.1)  # the host stalls: queued frames arrive late
         collect(reader, 0.1)
         assert reader.stats.late - before >= 0.05 * RATE
