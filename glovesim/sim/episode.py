@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -40,8 +40,10 @@ from glovesim.sim.hand import (
     OBJECT_HOLD,
     HandActuators,
     hand_qpos,
+    subtree_bodies,
 )
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
+from glovesim.sim.perturbation import Perturbation
 
 # PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
 # was one module; so do the names the engine itself uses.
@@ -80,6 +82,8 @@ class ScenarioSetup:
     hand_length_m: float
     hand_pos: np.ndarray
     hand_quat: np.ndarray
+    # What prepare_scenario applied (glovesim.sim.perturbation); identity by default.
+    perturbation: Perturbation = field(default_factory=Perturbation)
 
 
 def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:
@@ -104,13 +108,7 @@ def _warning_names(data: mujoco.MjData, before: np.ndarray) -> str:
 
 def _body_geoms(model: mujoco.MjModel, root: int) -> np.ndarray:
     """Mask over geoms of `root` and its descendants."""
-    inside = np.zeros(model.nbody, dtype=bool)
-    for b in range(model.nbody):
-        a = b
-        while a > 0 and a != root:
-            a = int(model.body_parentid[a])
-        inside[b] = a == root
-    return inside[model.geom_bodyid]
+    return subtree_bodies(model, root)[model.geom_bodyid]
 
 
 # --- the episode -------------------------------------------------------------------------------

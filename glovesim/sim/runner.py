@@ -25,10 +25,12 @@ from glovesim.sim.hand import (
     HOME_POS,
     HOME_QUAT,
     NOMINAL_HAND_LENGTH_M,
+    OBJECT_BODY,
     ObjectPlacement,
     build_scene,
 )
 from glovesim.sim.metrics import RunLog, RunResult
+from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import PHASES, minimum_jerk
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
@@ -59,13 +61,16 @@ def euler_quat(euler_deg: Sequence[float]) -> np.ndarray:
 
 
 def _scene(
-    scenario: Scenario, hand_length_m: float
+    scenario: Scenario, hand_length_m: float, perturbation: Perturbation | None = None
 ) -> tuple[mujoco.MjModel, np.ndarray, np.ndarray]:
-    """The scenario's scene for a hand of that length: (model, wrist position, orientation)."""
+    """The scenario's scene for a hand of that length: (model, wrist position, orientation);
+    with a perturbation, the wrist's approach pose and the object as it asks."""
     scale = hand_length_m / NOMINAL_HAND_LENGTH_M
     object_pos = np.asarray(scenario.object.position)
     hand_pos = object_pos + scale * np.asarray(scenario.hand.offset)
     hand_quat = euler_quat(scenario.hand.euler)
+    if perturbation is not None and not perturbation.is_identity:
+        hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)
     placement = ObjectPlacement(
         name=scenario.object.name,
         pos=tuple(object_pos),
@@ -73,11 +78,18 @@ def _scene(
         support=scenario.object.support,
     )
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
+    if perturbation is not None and not perturbation.is_identity:
+        perturbation.apply_to_object(model, model.body(OBJECT_BODY).id)
     return model, hand_pos, hand_quat
 
 
-def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
-    """Frames from the source, the estimator when the source needs one, and the scene."""
+def prepare_scenario(
+    scenario: Scenario, *, perturbation: Perturbation | None = None
+) -> ScenarioSetup:
+    """Frames from the source, the estimator when the source needs one, and the scene; with a
+    `perturbation`, the wrist's approach pose and the object as it asks
+    (glovesim.sim.perturbation)."""
+    perturbation = perturbation or Perturbation()
     frames = glove_frames(scenario.source, scenario.pattern)
     if len(frames) < 2:
         raise GlovesimError(f"{frames.label}: fewer than two glove frames")
@@ -94,7 +106,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     targets = frame_angles(frames, estimator)
     length_mm = scenario.hand.length_mm or frames.hand_length_mm
     hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
-    model, hand_pos, hand_quat = _scene(scenario, hand_length_m)
+    model, hand_pos, hand_quat = _scene(scenario, hand_length_m, perturbation)
     return ScenarioSetup(
         scenario=scenario,
         model=model,
@@ -104,6 +116,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         hand_length_m=hand_length_m,
         hand_pos=hand_pos,
         hand_quat=hand_quat,
+        perturbation=perturbation,
     )
 
 
@@ -147,14 +160,19 @@ def run_scenario(
     log_fps: float | None = LOG_FPS,
     configure: Callable[[mujoco.MjModel], None] | None = None,
     setup: ScenarioSetup | None = None,
+    perturbation: Perturbation | None = None,
 ) -> RunResult:
     """Run one scenario: one Episode ticked through its phases by the scenario's own script.
     `configure(model)` may change the compiled model before the run (the benchmark and the
-    tests use it); `log_fps=None` keeps no log (fastest); `setup` reuses a prepared setup."""
+    tests use it); `log_fps=None` keeps no log (fastest); `setup` reuses a prepared setup;
+    `perturbation` moves the wrist and changes the object (glovesim.sim.perturbation; a given
+    `setup` must have been prepared with the same one)."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if setup is not None and perturbation is not None and setup.perturbation != perturbation:
+        raise ValueError("run_scenario: the setup was prepared with another perturbation")
     wall_start = time.perf_counter()
-    setup = setup or prepare_scenario(scenario)
+    setup = setup or prepare_scenario(scenario, perturbation=perturbation)
     setup_s = time.perf_counter() - wall_start
     episode = Episode(setup, log_fps=log_fps, configure=configure)
     return episode.run_to_end(setup_s=setup_s)
