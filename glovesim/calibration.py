@@ -24,7 +24,14 @@ from glovesim.data import (
     write_recording_blocks,
 )
 from glovesim.errors import CalibrationError, DataFormatError, GlovesimError
-from glovesim.estimators import Estimator, FitSettings, SensorRange, get_estimator
+from glovesim.estimators import (
+    Estimator,
+    FitSettings,
+    PopulationEstimator,
+    PopulationPrior,
+    SensorRange,
+    get_estimator,
+)
 from glovesim.estimators.base import CLAMP_MODES
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS
 from glovesim.limits import ANGLE_LIMIT_DEG, MAX_CALIBRATION_BYTES
@@ -45,7 +52,9 @@ __all__ = [
     "load_calibration",
     "motion_anchors",
     "parse_dip_ratio",
+    "read_json_file",
     "save_calibration",
+    "uncertainty_column",
 ]
 
 FORMAT_NAME = "glovesim-calibration"
@@ -73,10 +82,17 @@ def fit_estimator(
     method: str = "paper",
     settings: FitSettings | None = None,
     patterns: list[str] | None = None,
+    *,
+    prior: PopulationPrior | None = None,
+    task_trials: Recording | None = None,
 ) -> Estimator:
-    """Fit the named estimator on a calibration set (trials with sensors, angles, patterns)."""
+    """Fit the named estimator on a calibration set (trials with sensors, angles, patterns).
+
+    prior and task_trials are for the population method (its pretrained prior, default the
+    shipped one; a few trials of the user's own target task)."""
     settings = settings or FitSettings()
     estimator_class = get_estimator(method)
+    _check_population_options(method, prior is not None or task_trials is not None)
     source = calibration_set.source or "<calibration set>"
     if calibration_set.sensors is None:
         raise CalibrationError(f"{source}: a calibration set needs the sensor columns")
@@ -99,7 +115,16 @@ def fit_estimator(
         )
     if not calibration_set.patterns():
         raise CalibrationError(f"{source}: no patterns to calibrate on")
+    if estimator_class is PopulationEstimator:
+        return PopulationEstimator.fit(calibration_set, settings, prior, task_trials)
     return estimator_class.fit(calibration_set, settings)
+
+
+def _check_population_options(method: str, given: bool) -> None:
+    if given and get_estimator(method) is not PopulationEstimator:
+        raise CalibrationError(
+            f"--prior and --task-trials are for --method {PopulationEstimator.name}, not {method}"
+        )
 
 
 ALIGNMENTS: tuple[str, ...] = ("trial", "motion")
@@ -210,29 +235,35 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not allowed")
 
 
-def load_calibration(path: str | Path) -> Estimator:
-    """Read and validate a calibration file; any defect raises a DataFormatError naming it."""
-    path = str(path)
+def read_json_file(path: str, kind: str) -> object:
+    """A JSON file of glovesim's own (a calibration, a prior): at most MAX_CALIBRATION_BYTES,
+    no NaN or Infinity; any defect raises a DataFormatError naming the file."""
     try:
         with open(path, encoding="utf-8") as handle:
             text = handle.read(MAX_CALIBRATION_BYTES + 1)
         if len(text) > MAX_CALIBRATION_BYTES:
             raise DataFormatError(
-                path, f"larger than {MAX_CALIBRATION_BYTES // 2**20} MB: not a calibration file"
+                path, f"larger than {MAX_CALIBRATION_BYTES // 2**20} MB: not a {kind} file"
             )
-        payload = json.loads(text, parse_constant=_reject_constant)
+        return json.loads(text, parse_constant=_reject_constant)
     except FileNotFoundError:
-        raise DataFormatError(path, "no such calibration file") from None
+        raise DataFormatError(path, f"no such {kind} file") from None
     except IsADirectoryError:
-        raise DataFormatError(path, "is a directory, not a calibration file") from None
+        raise DataFormatError(path, f"is a directory, not a {kind} file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise DataFormatError(path, f"not a JSON calibration file ({error})") from None
+        raise DataFormatError(path, f"not a JSON {kind} file ({error})") from None
     except ValueError as error:
-        raise DataFormatError(path, f"invalid number in calibration: {error}") from None
+        raise DataFormatError(path, f"invalid number in {kind}: {error}") from None
     except RecursionError:
-        raise DataFormatError(path, "nested too deeply: not a calibration file") from None
+        raise DataFormatError(path, f"nested too deeply: not a {kind} file") from None
     except OSError as error:
         raise DataFormatError(path, f"cannot read: {os_error_text(error)}") from None
+
+
+def load_calibration(path: str | Path) -> Estimator:
+    """Read and validate a calibration file; any defect raises a DataFormatError naming it."""
+    path = str(path)
+    payload = read_json_file(path, "calibration")
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_NAME:
         raise DataFormatError(path, f'not a glovesim calibration (no "format": "{FORMAT_NAME}")')
     version = payload.get("version")
@@ -330,8 +361,12 @@ def calibrate_from_files(
     patterns: list[str] | None = None,
     clamp: str = "global",
     alignment: str = "trial",
+    prior: str | Path | None = None,
+    task_trials_csv: str | Path | None = None,
 ) -> CalibrationSummary:
-    """`glovesim calibrate`: read, (align), fit, save."""
+    """`glovesim calibrate`: read, (align), fit, save. `prior` (a PRIOR.json of glovesim
+    pretrain) and `task_trials_csv` (trials of the user's own target task, sensors and
+    angles) are for the population method."""
     if not math.isfinite(ridge) or ridge < 0:
         raise CalibrationError(f"--ridge must be a non-negative number, not {ridge}")
     if clamp not in CLAMP_MODES:
@@ -347,7 +382,18 @@ def calibrate_from_files(
         sensors = read_recording(calibration_csv, require_sensors=True, require_patterns=True)
         angles = read_recording(angles_csv, require_angles=True, require_patterns=True)
         recording = align_by_normalised_time(sensors, angles, alignment)
-    return calibrate_and_save(recording, output, method, settings, patterns)
+    _check_population_options(method, prior is not None or task_trials_csv is not None)
+    loaded_prior = None
+    if prior is not None:
+        from glovesim.pretraining import load_prior
+
+        loaded_prior = load_prior(prior)
+    task = None
+    if task_trials_csv is not None:
+        task = read_recording(task_trials_csv, require_sensors=True, require_angles=True)
+    return calibrate_and_save(
+        recording, output, method, settings, patterns, prior=loaded_prior, task_trials=task
+    )
 
 
 def calibrate_and_save(
@@ -356,9 +402,14 @@ def calibrate_and_save(
     method: str = "paper",
     settings: FitSettings | None = None,
     patterns: list[str] | None = None,
+    *,
+    prior: PopulationPrior | None = None,
+    task_trials: Recording | None = None,
 ) -> CalibrationSummary:
     """Fit on a calibration set, write the calibration file, and say what was fitted."""
-    estimator = fit_estimator(recording, method, settings, patterns)
+    estimator = fit_estimator(
+        recording, method, settings, patterns, prior=prior, task_trials=task_trials
+    )
     save_calibration(estimator, output)
     counts: dict[str, int] = {}
     for trial in recording.trials():
@@ -397,14 +448,27 @@ def estimate_recording(estimator: Estimator, recording: Recording) -> Recording:
     if recording.sensors is None:
         raise DataFormatError(recording.source, "no sensor columns to estimate from", row=1)
     result = estimator.estimate(recording.sensors)
+    uncertainty = {}
+    if result.sd is not None:
+        # sd_<joint> columns ride in `extra`, as text, the way every other column does there.
+        uncertainty = {
+            uncertainty_column(name): np.char.mod("%.3f", result.sd[:, j]).astype(object)
+            for j, name in enumerate(result.joint_names)
+        }
     return Recording(
         trial=recording.trial,
         pattern=recording.pattern,
         t=recording.t,
         angles={name: result.angles[:, j] for j, name in enumerate(result.joint_names)},
         ratios={p: result.ratios[:, k] for k, p in enumerate(result.patterns)},
+        extra=uncertainty,
         source=recording.source,
     )
+
+
+def uncertainty_column(joint: str) -> str:
+    """Column of an estimate file holding a joint's uncertainty (one sd, degrees)."""
+    return f"sd_{joint}"
 
 
 _ESTIMATE_BLOCK = 1 << 13  # rows estimated and written at a time by estimate_file

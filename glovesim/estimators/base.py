@@ -14,10 +14,18 @@ from typing import Any, ClassVar
 import numpy as np
 
 from glovesim.data import Recording
+from glovesim.errors import CalibrationError
 from glovesim.joints import SENSOR_COLUMNS
 from glovesim.limits import MAX_POINTS, SENSOR_WIRE_RANGE, check_count, check_number
 
-__all__ = ["CLAMP_MODES", "Estimate", "Estimator", "FitSettings", "SensorRange"]
+__all__ = [
+    "CLAMP_MODES",
+    "Estimate",
+    "Estimator",
+    "FitSettings",
+    "SensorRange",
+    "parameter_array",
+]
 
 # How sensor values outside the calibrated range are treated (method.md: clamp and say so).
 # global: to the range of the whole calibration set plus margin (the default);
@@ -122,6 +130,8 @@ class Estimate:
 
     ratios: r_p of each representative pattern, (N, P) or (P,); empty when the estimator has
     no pattern blend. clamped: whether the frame's sensors were clamped to the calibrated range.
+    sd: per-joint uncertainty (one standard deviation, degrees), shaped like angles, from the
+    estimators that know it (population); None from the others.
     """
 
     angles: np.ndarray
@@ -129,6 +139,7 @@ class Estimate:
     ratios: np.ndarray
     patterns: tuple[str, ...]
     clamped: np.ndarray
+    sd: np.ndarray | None = None
 
     def angle(self, name: str) -> np.ndarray:
         return self.angles[..., self.joint_names.index(name)]
@@ -182,6 +193,7 @@ class Estimator(ABC):
             ratios=batch.ratios[0],
             patterns=batch.patterns,
             clamped=batch.clamped[0],
+            sd=None if batch.sd is None else batch.sd[0],
         )
 
     @abstractmethod
@@ -209,3 +221,19 @@ class Estimator(ABC):
     def diagnostics(self) -> list[str]:
         """Human-readable remarks on the fit (rank-deficient statistics and the like)."""
         return []
+
+
+def parameter_array(payload: dict[str, Any], key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """payload[key] as a finite float array of `shape`; a CalibrationError naming the key
+    otherwise (fitted parameters read back from a file)."""
+    try:
+        value = np.asarray(payload[key], dtype=float)
+    except KeyError:
+        raise CalibrationError(f"missing '{key}'") from None
+    except (TypeError, ValueError) as error:
+        raise CalibrationError(f"'{key}': not an array of numbers ({error})") from None
+    if value.shape != shape:
+        raise CalibrationError(f"'{key}': shape {value.shape}, expected {shape}")
+    if not np.all(np.isfinite(value)):
+        raise CalibrationError(f"'{key}': not finite")
+    return value

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -42,8 +42,10 @@ from glovesim.sim.hand import (
     OBJECT_HOLD,
     HandActuators,
     hand_qpos,
+    subtree_bodies,
 )
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
+from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import DISTURBANCE_DIRECTIONS as DISTURBANCE_DIRECTIONS
 
 # PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
@@ -85,6 +87,8 @@ class ScenarioSetup:
     hand_length_m: float
     hand_pos: np.ndarray
     hand_quat: np.ndarray
+    # What prepare_scenario applied (glovesim.sim.perturbation); identity by default.
+    perturbation: Perturbation = field(default_factory=Perturbation)
     # The reach: the wrist starts this far (world, m) short of hand_pos and arrives during the
     # last [hand].approach_s of the close (glovesim.sim.runner.place_wrist); None: the
     # scenario's [hand].approach scaled to the hand.
@@ -123,13 +127,7 @@ def _warning_names(data: mujoco.MjData, before: np.ndarray) -> str:
 
 def _body_geoms(model: mujoco.MjModel, root: int) -> np.ndarray:
     """Mask over geoms of `root` and its descendants."""
-    inside = np.zeros(model.nbody, dtype=bool)
-    for b in range(model.nbody):
-        a = b
-        while a > 0 and a != root:
-            a = int(model.body_parentid[a])
-        inside[b] = a == root
-    return inside[model.geom_bodyid]
+    return subtree_bodies(model, root)[model.geom_bodyid]
 
 
 # --- the episode -------------------------------------------------------------------------------

@@ -25,10 +25,12 @@ from glovesim.sim.hand import (
     HOME_POS,
     HOME_QUAT,
     NOMINAL_HAND_LENGTH_M,
+    OBJECT_BODY,
     ObjectPlacement,
     build_scene,
 )
 from glovesim.sim.metrics import RunLog, RunResult
+from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import PHASES, minimum_jerk
 from glovesim.sim.placement import (
     WRAP_GRASPS,
@@ -67,9 +69,11 @@ def euler_quat(euler_deg: Sequence[float]) -> np.ndarray:
 
 
 def _scene(
-    scenario: Scenario, hand_length_m: float
+    scenario: Scenario, hand_length_m: float, perturbation: Perturbation | None = None
 ) -> tuple[mujoco.MjModel, np.ndarray, np.ndarray]:
-    """The scenario's scene for a hand of that length: (model, wrist position, orientation)."""
+    """The scenario's scene for a hand of that length: (model, nominal wrist position,
+    orientation); with a perturbation, the object as it asks (the wrist's error is applied to
+    the placed wrist, `place_wrist`)."""
     scale = hand_length_m / NOMINAL_HAND_LENGTH_M
     object_pos = np.asarray(scenario.object.position)
     hand_pos = object_pos + scale * np.asarray(scenario.hand.offset)
@@ -81,11 +85,18 @@ def _scene(
         support=scenario.object.support,
     )
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
+    if perturbation is not None and not perturbation.is_identity:
+        perturbation.apply_to_object(model, model.body(OBJECT_BODY).id)
     return model, hand_pos, hand_quat
 
 
-def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
-    """Frames from the source, the estimator when the source needs one, and the scene."""
+def prepare_scenario(
+    scenario: Scenario, *, perturbation: Perturbation | None = None
+) -> ScenarioSetup:
+    """Frames from the source, the estimator when the source needs one, and the scene; with a
+    `perturbation`, the wrist's approach pose and the object as it asks
+    (glovesim.sim.perturbation)."""
+    perturbation = perturbation or Perturbation()
     frames = glove_frames(scenario.source, scenario.pattern)
     if len(frames) < 2:
         raise GlovesimError(f"{frames.label}: fewer than two glove frames")
@@ -102,9 +113,9 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
     targets = frame_angles(frames, estimator)
     length_mm = scenario.hand.length_mm or frames.hand_length_mm
     hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
-    model, hand_pos, hand_quat = _scene(scenario, hand_length_m)
+    model, hand_pos, hand_quat = _scene(scenario, hand_length_m, perturbation)
     hand_pos, hand_quat, approach = place_wrist(
-        model, scenario, frames, targets, hand_pos, hand_quat, hand_length_m
+        model, scenario, frames, targets, hand_pos, hand_quat, hand_length_m, perturbation
     )
     reach_before_close = scenario.grasp in WRAP_GRASPS and not np.any(scenario.hand.approach)
     return ScenarioSetup(
@@ -118,6 +129,7 @@ def prepare_scenario(scenario: Scenario) -> ScenarioSetup:
         hand_quat=hand_quat,
         approach=approach,
         reach_before_close=reach_before_close,
+        perturbation=perturbation,
     )
 
 
@@ -133,6 +145,7 @@ def place_wrist(
     hand_pos: np.ndarray,
     hand_quat: np.ndarray,
     hand_length_m: float,
+    perturbation: Perturbation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The wrist pose of a run and its reach (glovesim.sim.placement), written into `model` as
     the hand's initial pose: (position, orientation, approach vector: the wrist starts that far
@@ -143,7 +156,8 @@ def place_wrist(
     mean posture of the pattern; an estimator's error then shows in the fingers only. The reach
     is the shortest of a few directions (the scenario's own [hand].approach when it gives
     one) along which the glove's closing hand never sweeps through the object and its open
-    hand starts clear of it."""
+    hand starts clear of it. A perturbation's wrist error (glovesim.sim.perturbation) is added
+    to the placed wrist, as a tracker's error would be, before the reach is found."""
     from glovesim.subjects import final_posture
 
     if frames.reference is not None:
@@ -163,7 +177,9 @@ def place_wrist(
             else None,
         )
         hand_pos, hand_quat = placed.pos, placed.quat
-        set_hand_pose(model, hand_pos, hand_quat)
+    if perturbation is not None and not perturbation.is_identity:
+        hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)
+    set_hand_pose(model, hand_pos, hand_quat)
     nominal = (hand_length_m / NOMINAL_HAND_LENGTH_M) * np.asarray(scenario.hand.approach)
     approach_s = min(scenario.hand.approach_s, float(frames.t[-1]))
     if np.any(nominal):
@@ -232,14 +248,19 @@ def run_scenario(
     log_fps: float | None = LOG_FPS,
     configure: Callable[[mujoco.MjModel], None] | None = None,
     setup: ScenarioSetup | None = None,
+    perturbation: Perturbation | None = None,
 ) -> RunResult:
     """Run one scenario: one Episode ticked through its phases by the scenario's own script.
     `configure(model)` may change the compiled model before the run (the benchmark and the
-    tests use it); `log_fps=None` keeps no log (fastest); `setup` reuses a prepared setup."""
+    tests use it); `log_fps=None` keeps no log (fastest); `setup` reuses a prepared setup;
+    `perturbation` moves the wrist and changes the object (glovesim.sim.perturbation; a given
+    `setup` must have been prepared with the same one)."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if setup is not None and perturbation is not None and setup.perturbation != perturbation:
+        raise ValueError("run_scenario: the setup was prepared with another perturbation")
     wall_start = time.perf_counter()
-    setup = setup or prepare_scenario(scenario)
+    setup = setup or prepare_scenario(scenario, perturbation=perturbation)
     setup_s = time.perf_counter() - wall_start
     episode = Episode(setup, log_fps=log_fps, configure=configure)
     return episode.run_to_end(setup_s=setup_s)
