@@ -87,6 +87,10 @@ def _scene(
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
     if perturbation is not None and not perturbation.is_identity:
         perturbation.apply_to_object(model, model.body(OBJECT_BODY).id)
+        # The constants MuJoCo derives from masses at compile time (subtree masses, the bodies'
+        # inverse weights its constraint softness is scaled by) follow the new mass; stale
+        # ones made the scaled key's contacts diverge (BADQACC) in the perturbed grid.
+        mujoco.mj_setConst(model, mujoco.MjData(model))
     return model, hand_pos, hand_quat
 
 
