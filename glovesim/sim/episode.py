@@ -33,6 +33,8 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
+from glovesim.sim.grip import GripController, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -44,6 +46,7 @@ from glovesim.sim.hand import (
 )
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
 from glovesim.sim.perturbation import Perturbation
+from glovesim.sim.phases import DISTURBANCE_DIRECTIONS as DISTURBANCE_DIRECTIONS
 
 # PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
 # was one module; so do the names the engine itself uses.
@@ -64,6 +67,8 @@ CONTROL_DT = 0.01
 INITIAL_OVERLAP_M = 0.001
 # Phase boundaries are sums of durations: a tick this close to one belongs to the next phase.
 _PHASE_EPS = 1e-9
+# The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
+_PRESS_DIRECTION_TICKS = 5
 _HAND_ROOT = "palm"
 
 
@@ -84,6 +89,20 @@ class ScenarioSetup:
     hand_quat: np.ndarray
     # What prepare_scenario applied (glovesim.sim.perturbation); identity by default.
     perturbation: Perturbation = field(default_factory=Perturbation)
+    # The reach: the wrist starts this far (world, m) short of hand_pos and arrives during the
+    # last [hand].approach_s of the close (glovesim.sim.runner.place_wrist); None: the
+    # scenario's [hand].approach scaled to the hand.
+    approach: np.ndarray | None = None
+    # The reach ends before the glove starts closing (during the settle: a wrapping hand's
+    # palm comes to the object before its fingers close on it) instead of with the close.
+    reach_before_close: bool = False
+
+    def __post_init__(self) -> None:
+        # What the episodes change on the shared model and put back at every reset: gravity
+        # (the disturbance test turns it) and the held object's weld (the hand-over softens
+        # it), as the model was built.
+        self.gravity = self.model.opt.gravity.copy()
+        self.eq_solref = self.model.eq_solref.copy()
 
 
 def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:
@@ -194,9 +213,15 @@ class Episode:
         )
         self.mocap = int(model.body_mocapid[model.body(MOCAP_BODY).id])
         self.hold_eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, OBJECT_HOLD)
+        # The hand-over softens the held object's weld: every episode starts from the model's.
+        self.hold_solref = setup.eq_solref[self.hold_eq].copy() if self.hold_eq >= 0 else None
         hand_scale = setup.hand_length_m / NOMINAL_HAND_LENGTH_M
-        approach = (0.0, 0.0, 0.0) if scenario is None or live else scenario.hand.approach
-        self.approach = hand_scale * np.asarray(approach)
+        if scenario is None or live:
+            self.approach = np.zeros(3)
+        elif setup.approach is not None:
+            self.approach = np.asarray(setup.approach, dtype=float)
+        else:
+            self.approach = hand_scale * np.asarray(scenario.hand.approach)
         self.approach_s = 0.0 if scenario is None else min(scenario.hand.approach_s, self.close_s)
         self.reaching = bool(np.any(self.approach))
         self.joint_qpos = model.jnt_qposadr[[model.joint(name).id for name in JOINT_NAMES]]
@@ -208,6 +233,40 @@ class Episode:
             else np.clip(np.radians(reference), joint_range[:, 0], joint_range[:, 1])
         )
         self._log_fps = log_fps
+        # Contacts, the grip force loop and the disturbance's gravity (glovesim.sim.contacts,
+        # glovesim.sim.grip): only for a scripted grasp of an object.
+        self.gravity = setup.gravity.copy()
+        self.gravity_norm = float(np.linalg.norm(self.gravity))
+        self.contact_reader = ContactReader(model) if self.object >= 0 else None
+        self.object_length = (
+            float(model.geom_rbound[self.object_geom].max()) if self.object >= 0 else 0.0
+        )
+        self.object_weight_n = (
+            float(model.body_subtreemass[self.object]) * self.gravity_norm
+            if self.object >= 0
+            else 0.0
+        )
+        self._object_geom_ids = np.flatnonzero(self.object_geom)
+        self._joint_dofs = model.jnt_dofadr[[model.joint(name).id for name in JOINT_NAMES]]
+        self.grip: GripController | None = None
+        if (
+            scenario is not None
+            and not live
+            and self.contact_reader is not None
+            and scenario.grip.mode == "force"
+        ):
+            # The loop feels the model's mass and friction: a perturbed object is held as a
+            # person would hold it.
+            self.grip = GripController(
+                scenario.grasp,
+                mass_kg=float(model.body_subtreemass[self.object]),
+                friction=self.contact_reader.friction,
+                gravity=self.gravity_norm,
+                settings=scenario.grip,
+                fingers=scenario.grip.fingers,
+            )
+        self._press: dict[str, np.ndarray] = {}
+        self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         self.reset()
 
     # --- state --------------------------------------------------------------------------------
@@ -261,6 +320,11 @@ class Episode:
         given; with a [hand].approach the wrist starts that far short of it. The engine draws
         nothing at random: randomness lives in the setup (the source's seed) and the caller."""
         model, data = self.model, self.data
+        # The disturbance test turns gravity, the hand-over softens the held object's weld:
+        # every episode starts from the model as it was built.
+        model.opt.gravity[:] = self.gravity
+        if self.hold_solref is not None:
+            model.eq_solref[self.hold_eq] = self.hold_solref
         mujoco.mj_resetData(model, data)
         first = dict(zip(JOINT_NAMES, self.targets[0], strict=True))
         hand_qpos(model, data.qpos, first)
@@ -283,6 +347,10 @@ class Episode:
         self.failure = ""
         self.released = False
         self.metrics = Metrics()
+        if self.grip is not None:
+            self.grip.reset()
+        self._press = {}
+        self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         self._phase_index = 0
         self._warnings_before = data.warning.number.copy()
         self._warnings_total = int(self._warnings_before.sum())
@@ -334,13 +402,18 @@ class Episode:
         if phase.frame is None:
             return self.command.copy()
         base = rows[phase.frame(self, t)]
+        if self.grip is not None:
+            return base + self.grip.offset_deg
         if phase.squeeze is None:
             return base.copy()
         return base + phase.squeeze(self, t) * self.squeeze
 
     def squeeze_offsets(self) -> np.ndarray:
-        """The scenario's squeeze (degrees per joint) the coming tick's script adds, for a
-        caller that replaces the glove but keeps the squeeze (glovesim.envs.policies)."""
+        """What the coming tick's script adds to the glove's targets (degrees per joint): the
+        grip force loop's offsets, or the scenario's fixed squeeze; for a caller that replaces
+        the glove but keeps the grip (glovesim.envs.policies)."""
+        if self.grip is not None:
+            return self.grip.offset_deg.copy()
         phase = self._coming_phase()
         if phase.squeeze is None:
             return np.zeros(len(JOINT_NAMES))
@@ -358,6 +431,25 @@ class Episode:
         self.command = targets.copy()
         self.actuators.apply_vector(self.data, targets)
         return True
+
+    def _update_grip(self, phase: Phase) -> None:
+        """One step of the grip force loop on the contacts the last tick left, for the coming
+        tick (so `scripted_targets` before a tick is what the tick's own script uses). It
+        presses once the glove has closed the hand (phases that squeeze); before, it only backs
+        off."""
+        if self.grip is None:
+            return
+        if not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0:
+            self._press = press_directions(
+                self.model, self.data, self.grip.fingers, self._object_geom_ids, self._joint_dofs
+            )
+        self.grip.update(
+            self._snapshot.force,
+            self._press,
+            self.tick_s,
+            squeezing=phase.squeeze is not None,
+            self_force=self._snapshot.self_force,
+        )
 
     def release_support(self) -> None:
         """Switch off a held object's weld (once)."""
@@ -426,7 +518,27 @@ class Episode:
     def _measure(self) -> None:
         """The metrics kept while the episode runs (after every tick)."""
         metrics = self.metrics
-        metrics.max_penetration_m = max(metrics.max_penetration_m, self._deepest())
+        if self.contact_reader is None:
+            metrics.max_penetration_m = max(metrics.max_penetration_m, self._deepest())
+            return
+        snapshot = self._snapshot = self.contact_reader.read(self.data)
+        metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
+        phase = self.phase
+        if phase == "hold" and self.scenario is not None:
+            metrics.hold_ticks += 1
+            metrics.hold_complete += not missing_contacts(self.scenario.grasp, snapshot.parts)
+            metrics.hold_forces.append([snapshot.force[d] for d in DIGITS])
+        elif phase == "disturb" and metrics.end_of_hold is not None:
+            moved = self.object_state()[1] - metrics.end_of_hold[1]
+            metrics.disturbance_m = max(metrics.disturbance_m, float(np.linalg.norm(moved)))
+        if not self.done:
+            self._update_grip(self._coming_phase())
+
+    def read_contacts(self, *, geometry: bool = False) -> ContactSnapshot:
+        """The hand-object contacts now (glovesim.sim.contacts.ContactReader.read)."""
+        if self.contact_reader is None:
+            return ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
+        return self.contact_reader.read(self.data, geometry=geometry)
 
     def _log_state(self, t: float, phase: str) -> None:
         log, data = self._log, self.data
@@ -489,6 +601,14 @@ class Episode:
         rel = palm.T @ (pos - data.xpos[self.hand_root])
         return pos, rel
 
+    def object_quat(self) -> np.ndarray:
+        """The object's orientation in the palm's frame (w, x, y, z)."""
+        inverse = np.zeros(4)
+        mujoco.mju_negQuat(inverse, self.data.xquat[self.hand_root])
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, inverse, self.data.xquat[self.object])
+        return quat
+
     def lift_m(self) -> float:
         """How far the object rose since the lift began (NaN before)."""
         start = self.metrics.lift_start_pos
@@ -524,20 +644,56 @@ class Episode:
             phase=list(log["phase"]),
         )
 
+    def grasp_motion(self) -> tuple[float, float, float]:
+        """(lift_m, slip_mm, rotation_deg) of the grasp: the object's rise from the start of
+        the lift, its travel and turn in the palm from the release (else the lift's start), all
+        to the end of the hold (now, without a disturbance test). NaN before the lift."""
+        metrics = self.metrics
+        if metrics.lift_start_pos is None or metrics.lift_start_rel is None:
+            return math.nan, math.nan, math.nan
+        if metrics.end_of_hold is not None:
+            pos, rel, quat = metrics.end_of_hold
+        else:
+            (pos, rel), quat = self.object_state(), self.object_quat()
+        start = metrics.release_rel if metrics.release_rel is not None else metrics.lift_start_rel
+        lift = float(pos[2] - metrics.lift_start_pos[2])
+        slip = float(np.linalg.norm(rel - start) * 1000.0)
+        rotation = 0.0
+        if metrics.release_quat is not None:
+            inverse = np.zeros(4)
+            mujoco.mju_negQuat(inverse, metrics.release_quat)
+            delta = np.zeros(4)
+            mujoco.mju_mulQuat(delta, quat, inverse)
+            rotation = float(np.degrees(2.0 * np.arccos(min(1.0, abs(float(delta[0]))))))
+        return lift, slip, rotation
+
+    @property
+    def contact_fraction(self) -> float:
+        """The fraction of the hold's ticks with every contact the grasp requires."""
+        metrics = self.metrics
+        return metrics.hold_complete / metrics.hold_ticks if metrics.hold_ticks else 0.0
+
     def outcome(self) -> tuple[str, float, float]:
         """(reason, lift_m, slip_mm) now: the failure, or the judged criteria ("" = success)."""
         if self.failure:
             return self.failure, math.nan, math.nan
         if self.metrics.lift_start_pos is None:
             return "the run ended before the lift", math.nan, math.nan
-        lift, slip = self.lift_m(), self.slip_mm()
+        lift, slip, rotation = self.grasp_motion()
         assert self.scenario is not None
+        metrics = self.metrics
+        parts = metrics.end_parts if metrics.end_of_hold is not None else self.read_contacts().parts
         reason = judge(
             self.scenario.success,
             contacts=self.contacts(),
             lift_m=lift,
             slip_mm=slip,
             max_penetration_mm=self.max_penetration_mm,
+            grasp=self.scenario.grasp if self.contact_reader is not None else None,
+            contact_fraction=self.contact_fraction,
+            end_parts=tuple(parts),
+            rotation_deg=rotation,
+            disturbance_mm=metrics.disturbance_m * 1000.0,
         )
         return reason, lift, slip
 
@@ -545,6 +701,20 @@ class Episode:
         """The episode's RunResult (judged now: call it when done). setup_s: the time spent
         preparing the setup, counted into wall_time_s."""
         reason, lift, slip = self.outcome()
+        rotation = self.grasp_motion()[2] if not self.failure else math.nan
+        # The disturbance turned gravity, the hand-over softened the weld; the model may be
+        # shared with another run.
+        self.model.opt.gravity[:] = self.gravity
+        if self.hold_solref is not None:
+            self.model.eq_solref[self.hold_eq] = self.hold_solref
+        metrics = self.metrics
+        forces = (
+            np.median(np.asarray(metrics.hold_forces), axis=0)
+            if metrics.hold_forces
+            else np.zeros(len(DIGITS))
+        )
+        total_force = float(forces.sum())
+        parts = metrics.end_parts if metrics.end_of_hold is not None else self.read_contacts().parts
         scenario = self.scenario
         frames = self.setup.frames
         loop_s = time.perf_counter() - self._wall_start
@@ -568,4 +738,14 @@ class Episode:
             phase_times=self.phase_times,
             log=self.log(),
             model=self.model,
+            fingers_in_contact=tuple(d for d in DIGITS if d in parts),
+            contact_fraction=self.contact_fraction,
+            normal_force_n=dict(zip(DIGITS, (float(f) for f in forces), strict=True)),
+            total_normal_force_n=total_force,
+            force_per_weight=(
+                total_force / self.object_weight_n if self.object_weight_n > 0 else math.nan
+            ),
+            rotation_deg=rotation,
+            disturbance_mm=metrics.disturbance_m * 1000.0,
+            epsilon=metrics.epsilon,
         )

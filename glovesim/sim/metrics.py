@@ -6,21 +6,27 @@ after every tick); `judge` alone decides success from the finished episode's num
 video frame rate) are the record. A new metric: a field of `Metrics` updated in
 Episode._measure, or a value read at the end in Episode.result, and a field of RunResult.
 
-Metrics: success; lift of the object; its slip relative to the palm from the start of the lift
-to the end; the deepest hand-object contact (from contact dist); hand-object contacts at the
-end; simulated and wall time.
+Metrics: success; lift of the object; its slip and turn relative to the palm from the release
+to the end of the hold; the deepest hand-object contact (from contact dist); hand-object
+contacts at the end; the digits touching, their normal forces, the force over the object's
+weight, the fraction of the hold with the grasp's required contacts, the disturbance test's
+displacement, the Ferrari-Canny epsilon (glovesim.sim.contacts); simulated and wall time.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
+from glovesim.sim.contacts import DIGITS, ferrari_canny, missing_contacts
+
 if TYPE_CHECKING:
+    from glovesim.sim.episode import Episode
     from glovesim.sim.scenario import SuccessSection
 
 __all__ = ["Metrics", "RunLog", "RunResult", "judge"]
@@ -63,6 +69,20 @@ class RunResult:
     phase_times: dict[str, float] = field(default_factory=dict)
     log: RunLog | None = None
     model: mujoco.MjModel | None = None
+    # The grasp (glovesim.sim.contacts): digits touching the object at the end of the hold;
+    # the fraction of the hold's ticks with all the grasp's required contacts; the median
+    # normal force per digit during the hold, their sum, and the sum over the object's weight;
+    # the object's turn in the palm from the release to the end of the hold; how far the
+    # disturbance test moved it in the palm (NaN without the test); the Ferrari-Canny epsilon
+    # of the contacts at the end of the hold.
+    fingers_in_contact: tuple[str, ...] = ()
+    contact_fraction: float = 0.0
+    normal_force_n: dict[str, float] = field(default_factory=dict)
+    total_normal_force_n: float = 0.0
+    force_per_weight: float = math.nan
+    rotation_deg: float = math.nan
+    disturbance_mm: float = math.nan
+    epsilon: float = 0.0
 
     @property
     def realtime_factor(self) -> float:
@@ -99,6 +119,14 @@ class RunResult:
             "steps": self.steps,
             "timestep_s": self.timestep_s,
             "phase_times_s": {k: round(v, 3) for k, v in self.phase_times.items()},
+            "fingers_in_contact": " ".join(self.fingers_in_contact),
+            "contact_fraction": num(self.contact_fraction, 3),
+            **{f"force_{digit}_n": num(self.normal_force_n.get(digit, 0.0), 3) for digit in DIGITS},
+            "total_normal_force_n": num(self.total_normal_force_n, 3),
+            "force_per_weight": num(self.force_per_weight, 2),
+            "rotation_deg": num(self.rotation_deg, 2),
+            "disturbance_mm": num(self.disturbance_mm, 2),
+            "epsilon": num(self.epsilon, 4),
         }
 
 
@@ -109,9 +137,35 @@ class Metrics:
     max_penetration_m: float = 0.0
     lift_start_pos: np.ndarray | None = None  # the object's centre when the lift began (world)
     lift_start_rel: np.ndarray | None = None  # ... and in the palm's frame
+    release_rel: np.ndarray | None = None  # the object in the palm's frame at the release
+    release_quat: np.ndarray | None = None  # ... and its orientation there
+    hold_ticks: int = 0
+    hold_complete: int = 0  # hold ticks with every contact the grasp requires
+    hold_forces: list[list[float]] = field(default_factory=list)  # per tick, DIGITS order
+    end_of_hold: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # world, palm, quat
+    end_parts: tuple[str, ...] = ()  # the touching parts at the end of the hold
+    epsilon: float = 0.0
+    disturbance_m: float = math.nan
 
     def mark_lift_start(self, state: tuple[np.ndarray, np.ndarray]) -> None:
         self.lift_start_pos, self.lift_start_rel = state
+
+    def mark_end_of_hold(self, episode: Episode) -> None:
+        if self.end_of_hold is not None:
+            return
+        pos, rel = episode.object_state()
+        self.end_of_hold = (pos, rel, episode.object_quat())
+        snapshot = episode.read_contacts(geometry=True)
+        self.end_parts = tuple(sorted(snapshot.parts))
+        assert episode.contact_reader is not None
+        self.epsilon = ferrari_canny(
+            snapshot.points,
+            snapshot.normals,
+            episode.data.xipos[episode.object],
+            episode.contact_reader.friction,
+            episode.object_length,
+        )
+        self.disturbance_m = 0.0
 
 
 def judge(
@@ -121,11 +175,31 @@ def judge(
     lift_m: float,
     slip_mm: float,
     max_penetration_mm: float,
+    grasp: str | None = None,
+    contact_fraction: float = 1.0,
+    end_parts: Sequence[str] = (),
+    rotation_deg: float = 0.0,
+    disturbance_mm: float = math.nan,
 ) -> str:
-    """Every failed criterion of a finished grasp, "; "-joined ("" when it succeeded)."""
+    """Every failed criterion of a finished grasp, "; "-joined ("" when it succeeded). grasp:
+    judge its required contacts (glovesim.sim.contacts.GRASP_REQUIREMENTS) too."""
     problems = []
     if contacts == 0:
         problems.append("the object is not touching the hand")
+    if grasp is not None and contact_fraction < criteria.min_contact_fraction:
+        missing = missing_contacts(grasp, end_parts)
+        problems.append(
+            f"the grasp's contacts in {contact_fraction:.0%} of the hold "
+            f"< {criteria.min_contact_fraction:.0%}"
+            + (f" (missing at its end: {', '.join(missing)})" if missing else "")
+        )
+    if rotation_deg > criteria.max_rotation_deg:
+        problems.append(f"turned {rotation_deg:.0f} deg > {criteria.max_rotation_deg:.0f} deg")
+    if disturbance_mm > criteria.max_disturbance_mm:
+        problems.append(
+            f"the disturbance moved it {disturbance_mm:.0f} mm > "
+            f"{criteria.max_disturbance_mm:.0f} mm"
+        )
     if lift_m < criteria.min_lift_m:
         problems.append(f"lifted {lift_m * 100:.1f} cm < {criteria.min_lift_m * 100:.1f} cm")
     if slip_mm > criteria.max_slip_mm:

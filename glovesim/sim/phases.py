@@ -11,12 +11,15 @@ does to the world each tick (the wrist, the support, forces) and once when it be
            the frame's time (zero-order hold between frames, as a live glove would); with a
            [hand].approach the wrist starts that far short and arrives during its last
            approach_s (a hand that reaches while it shapes the grasp)
-  squeeze  the scenario's squeeze offsets ramp in on the flexion targets (a grasp closes a
-           little past contact: a position servo pushes with kp x how far its target lies
-           inside the object, so targets at the surface hold nothing)
-  release  the support goes (a held object's weld is switched off); the fingers alone hold it
+  squeeze  the grip force loop (glovesim.sim.grip) presses each working finger onto the
+           object with its target force (or, [grip] mode = "squeeze", the scenario's fixed
+           squeeze offsets ramp in on the flexion targets)
+  release  the hand-over: a held object's weld softens 100-fold, so the object settles into
+           the fingers' balance; the lift switches it off
   lift     the wrist rises lift_m (10 cm) in lift_s (1 s) along a minimum-jerk profile
   hold     the hand keeps still for hold_s (2 s)
+  disturb  the disturbance test: gravity turned into +x, -x, +y, -y, +z, -z in turn,
+           [success].disturbance_s each (DexGraspNet's test), the wrist still
   live     (teleoperation) never ends: the fingers hold the last command, the wrist and the
            object stay where the scenario puts them (a "held" object stays held)
 
@@ -38,9 +41,22 @@ if TYPE_CHECKING:
     from glovesim.sim.episode import Episode
     from glovesim.sim.scenario import Scenario
 
-__all__ = ["LIVE_PHASE", "PHASES", "Phase", "grasp_phases", "live_phases", "minimum_jerk"]
+__all__ = [
+    "DISTURBANCE_DIRECTIONS",
+    "LIVE_PHASE",
+    "PHASES",
+    "Phase",
+    "grasp_phases",
+    "live_phases",
+    "minimum_jerk",
+]
 
-PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold")
+PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold", "disturb")
+# The disturbance test (DexGraspNet's): gravity turned into each of these world directions in
+# turn, [success].disturbance_s each, with the hand holding still at the top of the lift.
+DISTURBANCE_DIRECTIONS: np.ndarray = np.array(
+    [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float
+)
 LIVE_PHASE = "live"
 
 
@@ -104,13 +120,17 @@ def _squeezed(episode: Episode, t: float) -> float:
 
 
 def _reach(episode: Episode, t: float) -> None:
-    """The wrist travels in from [hand].approach short of the approach pose, arriving when the
-    squeeze begins."""
+    """The wrist travels in from the reach's start, arriving when the squeeze begins (or, for a
+    reach before the close, when the close begins)."""
     if not episode.reaching:
         return
-    approach_s = episode.approach_s
-    reach_start = episode.phase_start("squeeze") - approach_s
-    tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
+    if episode.setup.reach_before_close:
+        settle_s = episode.phase_start("close")
+        tau = t / settle_s if settle_s > 0 else 1.0
+    else:
+        approach_s = episode.approach_s
+        reach_start = episode.phase_start("squeeze") - approach_s
+        tau = (t - reach_start) / approach_s if approach_s > 0 else 1.0
     episode.data.mocap_pos[episode.mocap] = episode.mocap_start - episode.approach * (
         1.0 - minimum_jerk(tau)
     )
@@ -121,11 +141,30 @@ def _at_approach_pose(episode: Episode, t: float) -> None:
         episode.data.mocap_pos[episode.mocap] = episode.mocap_start
 
 
-def _release_support(episode: Episode) -> None:
-    episode.release_support()
+def _start_release(episode: Episode) -> None:
+    # Slip and rotation count from the moment the support begins to go.
+    episode.metrics.release_rel = episode.object_state()[1]
+    episode.metrics.release_quat = episode.object_quat()
+    if episode.hold_eq < 0:
+        episode.release_support()
+
+
+def _hand_over(episode: Episode, t: float) -> None:
+    """A giver lets go gradually (Mason and MacKenzie, "Grip forces when passing an object to a
+    partner", Exp. Brain Res. 163, 2005: the giver's grip decays over a few hundred ms while
+    the receiver's rises): the held object's weld softens from its time constant to 100 times
+    it over the release phase, so the object settles into the fingers' own balance (which the
+    grip loop keeps) instead of being dropped into it; the lift switches it off."""
+    if episode.hold_eq < 0 or episode.released:
+        return
+    release_s = episode.scenario_phases.release_s
+    tau = (t - episode.phase_start("release")) / release_s if release_s > 0 else 1.0
+    base = episode.hold_solref[0]
+    episode.model.eq_solref[episode.hold_eq, 0] = base * 100.0 ** min(max(tau, 0.0), 1.0)
 
 
 def _start_lift(episode: Episode) -> None:
+    episode.release_support()
     episode.metrics.mark_lift_start(episode.object_state())
 
 
@@ -136,6 +175,25 @@ def _lift(episode: Episode, t: float) -> None:
     episode.data.mocap_pos[episode.mocap] = episode.mocap_start + np.array([0.0, 0.0, rise])
 
 
+def _start_disturbance(episode: Episode) -> None:
+    """The end of the hold: the state the disturbance is measured from, the grasp's quality."""
+    episode.metrics.mark_end_of_hold(episode)
+
+
+def _disturb(episode: Episode, t: float) -> None:
+    """Gravity turned into the next of DISTURBANCE_DIRECTIONS every disturbance_s, when the hand
+    still touches the object; the wrist stays at the top of the lift."""
+    _lift(episode, t)
+    if not episode.metrics.end_parts:
+        # Nothing touches the object at the end of the hold: there is no grasp to disturb, and
+        # a turned gravity would only fling the loose object about.
+        return
+    assert episode.scenario is not None
+    each = episode.scenario.success.disturbance_s
+    turn = min(len(DISTURBANCE_DIRECTIONS) - 1, int((t - episode.phase_start("disturb")) / each))
+    episode.model.opt.gravity[:] = episode.gravity_norm * DISTURBANCE_DIRECTIONS[turn]
+
+
 def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
     """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
     timing = scenario.phases
@@ -144,9 +202,16 @@ def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
         Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
         Phase("close", close_s, frame=_glove_frame, drive=_reach),
         Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, drive=_at_approach_pose),
-        Phase("release", timing.release_s, **held, enter=_release_support),
+        Phase("release", timing.release_s, **held, drive=_hand_over, enter=_start_release),
         Phase("lift", timing.lift_s, **held, drive=_lift, enter=_start_lift),
         Phase("hold", timing.hold_s, **held, drive=_lift),
+        Phase(
+            "disturb",
+            len(DISTURBANCE_DIRECTIONS) * scenario.success.disturbance_s,
+            **held,
+            drive=_disturb,
+            enter=_start_disturbance,
+        ),
     )
 
 

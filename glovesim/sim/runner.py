@@ -32,6 +32,13 @@ from glovesim.sim.hand import (
 from glovesim.sim.metrics import RunLog, RunResult
 from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import PHASES, minimum_jerk
+from glovesim.sim.placement import (
+    WRAP_GRASPS,
+    approach_directions,
+    approach_distance,
+    set_hand_pose,
+    solve_placement,
+)
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
 
@@ -45,6 +52,7 @@ __all__ = [
     "euler_quat",
     "format_table",
     "minimum_jerk",
+    "place_wrist",
     "prepare_live",
     "prepare_scenario",
     "render_result",
@@ -63,14 +71,13 @@ def euler_quat(euler_deg: Sequence[float]) -> np.ndarray:
 def _scene(
     scenario: Scenario, hand_length_m: float, perturbation: Perturbation | None = None
 ) -> tuple[mujoco.MjModel, np.ndarray, np.ndarray]:
-    """The scenario's scene for a hand of that length: (model, wrist position, orientation);
-    with a perturbation, the wrist's approach pose and the object as it asks."""
+    """The scenario's scene for a hand of that length: (model, nominal wrist position,
+    orientation); with a perturbation, the object as it asks (the wrist's error is applied to
+    the placed wrist, `place_wrist`)."""
     scale = hand_length_m / NOMINAL_HAND_LENGTH_M
     object_pos = np.asarray(scenario.object.position)
     hand_pos = object_pos + scale * np.asarray(scenario.hand.offset)
     hand_quat = euler_quat(scenario.hand.euler)
-    if perturbation is not None and not perturbation.is_identity:
-        hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)
     placement = ObjectPlacement(
         name=scenario.object.name,
         pos=tuple(object_pos),
@@ -80,6 +87,10 @@ def _scene(
     model = build_scene(hand_length_m, placement, hand_pos=hand_pos, hand_quat=hand_quat)
     if perturbation is not None and not perturbation.is_identity:
         perturbation.apply_to_object(model, model.body(OBJECT_BODY).id)
+        # The constants MuJoCo derives from masses at compile time (subtree masses, the bodies'
+        # inverse weights its constraint softness is scaled by) follow the new mass; stale
+        # ones made the scaled key's contacts diverge (BADQACC) in the perturbed grid.
+        mujoco.mj_setConst(model, mujoco.MjData(model))
     return model, hand_pos, hand_quat
 
 
@@ -107,6 +118,10 @@ def prepare_scenario(
     length_mm = scenario.hand.length_mm or frames.hand_length_mm
     hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
     model, hand_pos, hand_quat = _scene(scenario, hand_length_m, perturbation)
+    hand_pos, hand_quat, approach = place_wrist(
+        model, scenario, frames, targets, hand_pos, hand_quat, hand_length_m, perturbation
+    )
+    reach_before_close = scenario.grasp in WRAP_GRASPS and not np.any(scenario.hand.approach)
     return ScenarioSetup(
         scenario=scenario,
         model=model,
@@ -116,8 +131,85 @@ def prepare_scenario(
         hand_length_m=hand_length_m,
         hand_pos=hand_pos,
         hand_quat=hand_quat,
+        approach=approach,
+        reach_before_close=reach_before_close,
         perturbation=perturbation,
     )
+
+
+# How far the solver may move the wrist up or down on an object standing on the table.
+_STANDING_VERTICAL_SHIFT_M = 0.005
+
+
+def place_wrist(
+    model: mujoco.MjModel,
+    scenario: Scenario,
+    frames: GloveFrames,
+    targets: np.ndarray,
+    hand_pos: np.ndarray,
+    hand_quat: np.ndarray,
+    hand_length_m: float,
+    perturbation: Perturbation | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wrist pose of a run and its reach (glovesim.sim.placement), written into `model` as
+    the hand's initial pose: (position, orientation, approach vector: the wrist starts that far
+    short of the pose and arrives during the last [hand].approach_s of the close).
+
+    The wrist goes where the subject's TRUE grasp meets the object (what a wrist tracker gives
+    in teleoperation): the reference posture where the source has one, else the population's
+    mean posture of the pattern; an estimator's error then shows in the fingers only. The reach
+    is the shortest of a few directions (the scenario's own [hand].approach when it gives
+    one) along which the glove's closing hand never sweeps through the object and its open
+    hand starts clear of it. A perturbation's wrist error (glovesim.sim.perturbation) is added
+    to the placed wrist, as a tracker's error would be, before the reach is found."""
+    from glovesim.subjects import final_posture
+
+    if frames.reference is not None:
+        posture = np.asarray(frames.reference[-1], dtype=float)
+    else:
+        mean = final_posture(scenario.pattern)
+        posture = np.array([mean[j] for j in JOINT_NAMES])
+    if scenario.hand.placement == "solve":
+        placed = solve_placement(
+            model,
+            scenario.grasp,
+            posture,
+            hand_pos,
+            hand_quat,
+            max_vertical_shift_m=_STANDING_VERTICAL_SHIFT_M
+            if scenario.object.support == "table"
+            else None,
+        )
+        hand_pos, hand_quat = placed.pos, placed.quat
+    if perturbation is not None and not perturbation.is_identity:
+        hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)
+    set_hand_pose(model, hand_pos, hand_quat)
+    nominal = (hand_length_m / NOMINAL_HAND_LENGTH_M) * np.asarray(scenario.hand.approach)
+    approach_s = min(scenario.hand.approach_s, float(frames.t[-1]))
+    if np.any(nominal):
+        directions = [nominal / np.linalg.norm(nominal)]
+    else:
+        directions = approach_directions(hand_quat)
+    best: tuple[float, np.ndarray] | None = None
+    for direction in directions:
+        back = approach_distance(
+            model,
+            frames.t,
+            targets,
+            hand_pos,
+            hand_quat,
+            direction,
+            approach_s,
+            at_least_m=float(np.linalg.norm(nominal)),
+            before_close=scenario.grasp in WRAP_GRASPS and not np.any(nominal),
+            limit_m=0.06 if best is None else best[0],
+        )
+        if best is None or back < best[0]:
+            best = (back, direction)
+        if back == 0.0:
+            break
+    assert best is not None
+    return np.asarray(hand_pos), np.asarray(hand_quat), best[1] * best[0]
 
 
 def prepare_live(scenario: Scenario | str | Path | None = None) -> ScenarioSetup:
@@ -179,15 +271,34 @@ def run_scenario(
 
 
 def render_result(result: RunResult, path: str | Path) -> Path:
-    """A picture (.png: the held grasp at the end) or a video (.mp4 / .gif) of a logged run,
-    with the reference posture beside it when the source has one (glovesim.sim.render)."""
+    """A picture (.png) or a video (.mp4 / .gif) of a logged run, with the reference posture
+    beside it when the source has one (glovesim.sim.render), and the outcome written under it
+    ("held: ..." or "FAILED: <reason>").
+
+    The picture is the end of the hold (before the disturbance test turns gravity), framed
+    together with the first state, so the table the object was lifted from is in view."""
     if result.log is None or result.model is None:
         raise GlovesimError("this run kept no log to render (run with log_fps set)")
     try:
-        from glovesim.sim.render import render_file
+        from glovesim.sim.render import PICTURE_SUFFIXES, render_file, render_picture
     except ImportError as error:
         raise GlovesimError(f"rendering is unavailable: {error}") from None
     log = result.log
+    caption = _outcome_caption(result)
+    if Path(path).suffix.lower() in PICTURE_SUFFIXES:
+        held = [i for i, phase in enumerate(log.phase) if phase == "hold"]
+        last = held[-1] if held else len(log.phase) - 1
+        rows = [0, last]
+        reference = None if log.reference_qpos is None else log.reference_qpos[last]
+        return render_picture(
+            result.model,
+            log.qpos[rows],
+            path,
+            reference_qpos=reference,
+            mocap_pos=log.mocap_pos[last],
+            mocap_quat=log.mocap_quat[last],
+            caption=caption,
+        )
     return render_file(
         result.model,
         log.qpos,
@@ -196,7 +307,18 @@ def render_result(result: RunResult, path: str | Path) -> Path:
         reference_frames=log.reference_qpos,
         mocap_pos=log.mocap_pos,
         mocap_quat=log.mocap_quat,
+        caption=caption,
     )
+
+
+def _outcome_caption(result: RunResult, width: int = 64) -> str:
+    if result.success:
+        return (
+            f"held: lifted {result.lift_m * 100:.1f} cm, slip {result.slip_mm:.1f} mm, "
+            f"{result.total_normal_force_n:.1f} N ({result.force_per_weight:.0f} x weight)"
+        )
+    text = f"FAILED: {result.reason}"
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def run_path(

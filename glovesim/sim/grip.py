@@ -1,0 +1,216 @@
+"""Grip force control: fingers close until they touch, then press with a human-scale force.
+
+A glove records where a person's fingers rest on an object, not the motor command that presses
+them into it. The hand's position servos push with kp x (how far the target lies inside the
+object): with this hand's gains one degree of flexion past contact is about 3 N at an index
+pad, so a fixed squeeze of 10-20 degrees pressed a 12 g ball with 26 N. People do otherwise:
+Johansson and Westling ("Roles of glabrous skin receptors and sensorimotor memory in automatic
+control of precision grip when lifting rougher or more slippery objects", Exp. Brain Res. 56,
+1984; Westling and Johansson, Exp. Brain Res. 53, 1984) measured that the grip force of a lift
+follows the load force at a ratio a safety margin above the slip ratio (the least grip that
+holds: load / (2 x friction) at each of two digits), adapted to the object's weight and
+friction within 0.1 s of lift-off; the margin is 10-40 % of the grip force (a grip of about
+1.1-1.7 times the slip limit), more for unfamiliar objects.
+
+`GripController` does the same with a force loop around the servos, once per control tick.
+Each working finger of the grasp (GRIP_FINGERS) gets offsets on its four joint targets, on top
+of the glove's posture, along `press_directions`: the joint motion that moves its pad straight
+toward the nearest point of the object (the pad's Jacobian transposed; "more flexion" would
+slide a thumb across a ball instead of onto it):
+  - not touching the object: the offset grows at `close_rate_deg_s` (the finger closes until
+    it meets the object);
+  - touching: the offset integrates the force error, `gain` x (target - normal force), so the
+    finger presses with its target force, and backs off when the posture alone already presses
+    too hard (a glove posture a little inside the object); every joint's offset stays within
+    `max_offset_deg`.
+Before the glove has finished closing the hand only the backing off acts (the force limit);
+the squeeze starts with the squeeze phase.
+
+Target forces: the sum of the grasp's normal forces is `safety_margin` x (weight / friction),
+the force at which the friction of all contacts just carries the weight (the slip limit of
+Johansson and Westling summed over digits), split over the working fingers: in the opposition
+grasps (precision, lateral, tripod, extension) the thumb takes half, opposite the fingers,
+which share the other half; in the power grasp the palm opposes the digits and each working
+digit takes an equal share. No finger presses with less than `min_finger_n` (0.5 N: the
+lightest objects still need a firm touch, and a soft contact model holds nothing with
+millinewtons). The weight and friction are the model's (a perturbed mass or friction is
+felt, as people feel it).
+
+Why a force loop and not lower servo `forcerange`s: a torque limit bounds the force but does
+not scale it to the load, and two opposed digits at their torque limits are not in a stable
+equilibrium (the stronger pushes the object into the weaker); servo springs with a slow force
+loop are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
+
+__all__ = [
+    "GRIP_FINGERS",
+    "GRIP_MODES",
+    "GripController",
+    "GripSettings",
+    "press_directions",
+]
+
+# "force": this module's force loop; "squeeze": the fixed [squeeze] offsets ramped in after the
+# close (the earlier behaviour, position targets past contact).
+GRIP_MODES: tuple[str, ...] = ("force", "squeeze")
+
+# The fingers whose force the controller regulates, per grasp type; the others follow the glove.
+GRIP_FINGERS: dict[str, tuple[str, ...]] = {
+    "power": FINGERS,
+    "precision": ("thumb", "index"),
+    "lateral": ("thumb", "index"),
+    "extension": FINGERS,
+    "tripod": ("thumb", "index", "middle"),
+}
+
+_OPPOSITION = frozenset({"precision", "lateral", "tripod", "extension"})
+
+
+@dataclass(frozen=True)
+class GripSettings:
+    """safety_margin: grasp normal force over the slip limit (weight / friction).
+    min_finger_n: least target force of a working finger, N. max_offset_deg: bound of each
+    joint's offset from the glove's target, either way. gain: deg per (N s).
+    close_rate_deg_s: closing speed of a finger that does not touch yet. mode: GRIP_MODES."""
+
+    mode: str = "force"
+    safety_margin: float = 2.0
+    min_finger_n: float = 0.5
+    max_offset_deg: float = 20.0
+    gain: float = 10.0
+    close_rate_deg_s: float = 40.0
+
+
+class GripController:
+    """Per-finger flexion offsets that hold each working finger at its target normal force.
+
+    grip = GripController("tripod", mass_kg=0.03, friction=0.8)
+    offsets = grip.update(snapshot.force, dt=0.01, squeezing=True)   # degrees, 20 joints
+    """
+
+    def __init__(
+        self,
+        grasp: str,
+        *,
+        mass_kg: float,
+        friction: float,
+        gravity: float = 9.81,
+        settings: GripSettings | None = None,
+        fingers: tuple[str, ...] | None = None,
+    ) -> None:
+        self.settings = settings or GripSettings()
+        self.fingers = tuple(fingers if fingers is not None else GRIP_FINGERS[grasp])
+        slip_limit = mass_kg * gravity / max(friction, 1e-3)
+        self.total_target_n = self.settings.safety_margin * slip_limit
+        shares = self._shares(grasp)
+        self.target_n = {
+            f: max(self.settings.min_finger_n, shares[f] * self.total_target_n)
+            for f in self.fingers
+        }
+        self.offset_deg = np.zeros(len(JOINT_NAMES))
+        self._joints = {
+            f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
+            for f in self.fingers
+        }
+
+    def _shares(self, grasp: str) -> dict[str, float]:
+        fingers = [f for f in self.fingers if f != "thumb"]
+        if grasp in _OPPOSITION and "thumb" in self.fingers and fingers:
+            return {"thumb": 0.5, **{f: 0.5 / len(fingers) for f in fingers}}
+        return {f: 1.0 / len(self.fingers) for f in self.fingers}
+
+    def reset(self) -> None:
+        self.offset_deg[:] = 0.0
+
+    def update(
+        self,
+        force: Mapping[str, float],
+        directions: Mapping[str, np.ndarray],
+        dt: float,
+        *,
+        squeezing: bool,
+        self_force: Mapping[str, float] | None = None,
+    ) -> np.ndarray:
+        """Advance the loop by `dt`; returns the joint-target offsets (degrees, JOINT_NAMES
+        order) to add to the glove's targets.
+
+        force: the measured normal force per finger, N. directions: per finger, the joint
+        motion (20 entries, degrees per degree, largest 1) that moves its pad into the object
+        (`press_directions`). squeezing: the glove has closed the hand and the fingers may
+        press past its posture; before, only backing off acts (a force limit). self_force: per
+        finger, the force it presses on another part of the hand with; a finger pressing its
+        own hand counts that force as its own pressing."""
+        s = self.settings
+        for finger in self.fingers:
+            # Pressing on another part of the hand counts as pressing: a thumb closed onto the
+            # index (a posture that leaves no room for the key) opens until it presses with
+            # no more than its target, instead of crushing its own finger.
+            measured = float(force.get(finger, 0.0))
+            if self_force is not None:
+                measured += float(self_force.get(finger, 0.0))
+            if measured <= 0.0:
+                rate = s.close_rate_deg_s if squeezing else 0.0
+            else:
+                rate = s.gain * (self.target_n[finger] - measured)
+                if not squeezing:
+                    rate = min(rate, 0.0)
+            if rate == 0.0:
+                continue
+            rows = self._joints[finger]
+            step = rate * dt * np.asarray(directions[finger])[rows]
+            bound = s.max_offset_deg
+            self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
+        return self.offset_deg.copy()
+
+
+def press_directions(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    fingers: Sequence[str],
+    object_geoms: np.ndarray,
+    joint_dofs: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Per finger, the joint motion that moves its pad (the distal phalanx) straight toward
+    the nearest point of the object: J^T u, with J the pad centre's positional Jacobian over
+    the finger's four joints and u the unit vector from the pad to that point; scaled so its
+    largest entry is 1 (20 entries, JOINT_NAMES order; joint_dofs: the dof of each joint).
+    Pressing along it presses the pad into the object whatever the finger's posture, where
+    "more flexion" would slide a thumb across a ball."""
+    out: dict[str, np.ndarray] = {}
+    fromto = np.zeros(6)
+    jac = np.zeros((3, model.nv))
+    for finger in fingers:
+        pad = model.geom(f"{finger}_distal").id
+        centre = data.geom_xpos[pad]
+        best = np.inf
+        target = None
+        for g in object_geoms:
+            distance = mujoco.mj_geomDistance(model, data, pad, int(g), 0.05, fromto)
+            if distance < best:
+                best = distance
+                target = fromto[3:].copy()
+        direction = np.zeros(len(JOINT_NAMES))
+        if target is not None:
+            toward = target - centre
+            length = float(np.linalg.norm(toward))
+            if length > 1e-9:
+                mujoco.mj_jac(model, data, jac, None, centre, int(model.geom_bodyid[pad]))
+                rows = [
+                    JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))
+                ]
+                motion = jac[:, joint_dofs[rows]].T @ (toward / length)
+                largest = float(np.abs(motion).max())
+                if largest > 1e-12:
+                    direction[rows] = motion / largest
+        out[finger] = direction
+    return out

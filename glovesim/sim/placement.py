@@ -1,0 +1,419 @@
+"""Where the wrist goes: a small solver that puts a subject's grasp onto the object.
+
+A person's hand arrives where their own fingers, in their own grasp posture, meet the object.
+A fixed wrist offset tuned on one hand puts every other hand wrong (too far for a short hand,
+inside the object for a long one). `solve_placement` finds the wrist pose for one hand (the
+scaled model), one grasp posture (the subject's reference final posture: for a glove-driven
+run the posture of the true grasp, as a wrist tracker gives the wrist in teleoperation, so an
+estimator's error shows in the fingers only) and the object's geometry:
+
+  - each of the grasp's contact parts (GRASP_PADS: the thumb and index pads of a pinch, the
+    palm and the phalanges of a wrap, ...) lies on the object's surface: its signed distance
+    to the object (mujoco.mj_geomDistance) is a residual;
+  - no other part of the hand is inside the object (a residual for each geom closer than
+    `clearance_m`);
+  - the hand stays clear of the table (`table_clearance_m`);
+  - the pose stays near the scenario's nominal one (a weak pull toward the initial guess,
+    which only decides among equally good poses).
+
+The unknowns are a translation of the wrist and a rotation of the hand about the object's
+centre (at most `max_rotation_deg` per axis: the scenario's orientation says from which side
+the hand takes the object); scipy.optimize.least_squares solves it from the scenario's
+nominal pose in a few hundred distance queries (tens of milliseconds).
+
+`approach_distance` then makes sure the open hand starts clear of the object: when the
+glove's first (open) posture at the solved pose touches or enters the object, the wrist starts
+that far back along the approach direction and comes in while the hand closes, as a reaching
+hand does. So no run is rejected before it starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from glovesim.joints import FINGERS, JOINT_NAMES
+from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
+from glovesim.sim.phases import minimum_jerk
+
+__all__ = [
+    "GRASP_PADS",
+    "GRASP_PAD_WEIGHTS",
+    "WRAP_GRASPS",
+    "Placement",
+    "approach_directions",
+    "approach_distance",
+    "hand_geom_ids",
+    "set_hand_pose",
+    "solve_placement",
+]
+
+_PALM = ("palm", "palm_knuckles", "palm_heel", "thenar")
+
+
+def _phalanges(finger: str) -> tuple[str, ...]:
+    return (f"{finger}_distal", f"{finger}_middle")
+
+
+# Per grasp: groups of hand geoms; each group must touch the object (its nearest geom lies on
+# the surface). The contacts the grasp is made of (glovesim.sim.contacts.GRASP_REQUIREMENTS
+# says which of them success requires).
+GRASP_PADS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "power": (
+        ("palm",),
+        ("thumb_distal", "thumb_proximal"),
+        *(_phalanges(f) for f in ("index", "middle", "ring", "little")),
+    ),
+    "precision": (("thumb_distal",), ("index_distal",)),
+    "lateral": (("thumb_distal",), ("index_middle", "index_distal")),
+    "extension": (
+        ("thumb_distal",),
+        *((f"{f}_distal",) for f in ("index", "middle", "ring", "little")),
+    ),
+    "tripod": (("thumb_distal",), ("index_distal",), ("middle_distal",)),
+}
+
+
+# The share of the grip each contact group presses with, for the grasps held between opposed
+# digits (glovesim.sim.grip: the thumb half, opposite the fingers). The power grasp is held
+# against the palm, which takes whatever the fingers press with.
+GRASP_BALANCE: dict[str, tuple[float, ...]] = {
+    "precision": (0.5, 0.5),
+    "lateral": (0.5, 0.5),
+    "tripod": (0.5, 0.25, 0.25),
+    "extension": (0.5, 0.125, 0.125, 0.125, 0.125),
+}
+
+# Grasps that wrap the object: the posture's fingers may end inside it (they close on its
+# surface and stop there, the grip loop bounding their force), so their groups only have to
+# reach it (a one-sided gap) and the phalanges are allowed inside; the palm, and the rest of
+# the hand, must lie on it, not in it. A person's power wrap of a can is looser than the same
+# person's fist; the glove records the wrap, the can decides where the fingers stop.
+WRAP_GRASPS: frozenset[str] = frozenset({"power"})
+
+# What a unit imbalance of the pads' weighted normals costs, in mm of gap.
+BALANCE_WEIGHT = 100.0
+
+# The pull toward the nominal pose, per mm of wrist shift (default 0.05: 10 mm away costs as
+# much as 0.5 mm of gap at one pad). The can is free along its axis for the solver: the
+# curled power posture would hug its rim, fingertips on the lid; a stiff pull keeps the hand
+# at the height the scenario chose (around the can's middle).
+GRASP_PRIOR_PER_MM: dict[str, float] = {"power": 0.3}
+# The largest turn of the hand about the object's centre, per grasp (default max_rotation_deg):
+# tilting the power hand about the can's centre lifts the wrist to the rim the same way.
+GRASP_MAX_ROTATION_DEG: dict[str, float] = {"power": 5.0}
+
+# How much each group's gap counts (default 1): a power grasp holds the can against the palm,
+# so the palm must be on it; a wrap posture that does not fit the can exactly then puts its
+# fingertips a little inside it, where the grip loop backs them off to their target force.
+GRASP_PAD_WEIGHTS: dict[str, tuple[float, ...]] = {"power": (4.0, 1.0, 1.0, 1.0, 1.0, 1.0)}
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A solved wrist pose (world; quat w, x, y, z) and how well it fits.
+
+    pad_gap_mm: signed distance of each contact group to the object (negative: inside).
+    clearance_mm: smallest distance of the other hand geoms to the object.
+    table_mm: smallest distance of the hand to the table (inf without a table)."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    pad_gap_mm: tuple[float, ...]
+    clearance_mm: float
+    table_mm: float
+    evaluations: int
+
+
+def hand_geom_ids(model: mujoco.MjModel) -> np.ndarray:
+    """The ids of the hand's collision geoms (the palm body and its descendants)."""
+    root = model.body(HAND_ROOT).id
+    ids = []
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        while b > 0 and b != root:
+            b = int(model.body_parentid[b])
+        if b == root and model.geom_contype[g] | model.geom_conaffinity[g]:
+            ids.append(g)
+    return np.asarray(ids, dtype=np.intp)
+
+
+def set_hand_pose(model: mujoco.MjModel, pos: Sequence[float], quat: Sequence[float]) -> None:
+    """Make `pos`/`quat` the hand's and the mocap wrist's initial pose (what mj_resetData uses):
+    the weld between them keeps its identity relative pose."""
+    root = model.body(HAND_ROOT).id
+    adr = int(model.jnt_qposadr[model.body_jntadr[root]])
+    model.qpos0[adr : adr + 3] = pos
+    model.qpos0[adr + 3 : adr + 7] = quat
+    mocap = model.body(MOCAP_BODY).id
+    model.body_pos[mocap] = pos
+    model.body_quat[mocap] = quat
+
+
+class _Scene:
+    """Distance queries between the hand at a wrist pose and posture, the object and table."""
+
+    def __init__(self, model: mujoco.MjModel, posture_deg: np.ndarray) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        mujoco.mj_resetData(model, self.data)
+        hand_qpos(model, self.data.qpos, dict(zip(JOINT_NAMES, posture_deg, strict=True)))
+        root = model.body(HAND_ROOT).id
+        self.root_adr = int(model.jnt_qposadr[model.body_jntadr[root]])
+        self.hand = hand_geom_ids(model)
+        object_id = model.body(OBJECT_BODY).id
+        self.object = np.flatnonzero(model.geom_bodyid == object_id)
+        table = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table_top")
+        self.table = table if table >= 0 else None
+        self.evaluations = 0
+
+    def set_posture(self, posture_deg: np.ndarray) -> None:
+        hand_qpos(self.model, self.data.qpos, dict(zip(JOINT_NAMES, posture_deg, strict=True)))
+
+    def pose(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        self.data.qpos[self.root_adr : self.root_adr + 3] = pos
+        self.data.qpos[self.root_adr + 3 : self.root_adr + 7] = quat
+        mujoco.mj_kinematics(self.model, self.data)
+        self.evaluations += 1
+
+    def object_distance(self, geom: int, distmax: float = 0.1) -> float:
+        return min(
+            mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), distmax, None)
+            for o in self.object
+        )
+
+    def outward_normal(self, geom: int) -> np.ndarray:
+        """The direction from the object's nearest point to the geom (a capsule pad's axis):
+        the normal of their contact, pointing out of the object."""
+        best, point = np.inf, None
+        fromto = np.zeros(6)
+        for o in self.object:
+            distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), 0.1, fromto)
+            if distance < best:
+                best, point = distance, fromto[3:].copy()
+        centre = self.data.geom_xpos[geom]
+        if self.model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            axis = self.data.geom_xmat[geom].reshape(3, 3)[:, 2]
+            half = float(self.model.geom_size[geom][1])
+            along = float(np.clip(axis @ (point - centre), -half, half))
+            centre = centre + along * axis
+        direction = centre - point
+        length = float(np.linalg.norm(direction))
+        return direction / length if length > 1e-9 else np.zeros(3)
+
+    def table_distance(self, geom: int, distmax: float = 0.1) -> float:
+        if self.table is None:
+            return np.inf
+        return mujoco.mj_geomDistance(self.model, self.data, int(geom), self.table, distmax, None)
+
+
+def _rotation(vector: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(
+        quat, vector / (np.linalg.norm(vector) or 1.0), np.linalg.norm(vector)
+    )
+    return quat
+
+
+def _compose(
+    x: np.ndarray, pos0: np.ndarray, quat0: np.ndarray, centre: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist pose: rotate the nominal pose by x[3:] (rotation vector, world) about the object's
+    centre, then translate by x[:3]."""
+    turn = _rotation(x[3:])
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, turn)
+    pos = centre + rot.reshape(3, 3) @ (pos0 - centre) + x[:3]
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, turn, quat0)
+    return pos, quat
+
+
+def solve_placement(
+    model: mujoco.MjModel,
+    grasp: str,
+    posture_deg: Sequence[float],
+    pos0: Sequence[float],
+    quat0: Sequence[float],
+    *,
+    clearance_m: float = 0.0005,
+    table_clearance_m: float = 0.005,
+    max_shift_m: float = 0.05,
+    max_vertical_shift_m: float | None = None,
+    max_rotation_deg: float = 15.0,
+) -> Placement:
+    """The wrist pose that puts `grasp`'s contact parts (GRASP_PADS) of the hand in posture
+    `posture_deg` (degrees, JOINT_NAMES order) on the object, without penetration and clear of
+    the table, starting from the nominal pose (pos0, quat0). max_vertical_shift_m bounds the
+    wrist's world-z shift on its own (an object standing on the table is taken at the height
+    the scenario chose, around its middle, not wherever a curled posture fits its rim)."""
+    from scipy.optimize import least_squares
+
+    scene = _Scene(model, np.asarray(posture_deg, dtype=float))
+    names = {model.geom(int(g)).name: int(g) for g in scene.hand}
+    groups = [tuple(names[n] for n in group if n in names) for group in GRASP_PADS[grasp]]
+    weights = GRASP_PAD_WEIGHTS.get(grasp, (1.0,) * len(groups))
+    prior_mm = GRASP_PRIOR_PER_MM.get(grasp, 0.05)
+    shares = GRASP_BALANCE.get(grasp)
+    pad_geoms = {g for group in groups for g in group}
+    wrap = grasp in WRAP_GRASPS
+    if wrap:
+        # Every phalanx of the thumb and the fingers may end inside (the thumb's metacarpal,
+        # part of the palm's flesh, may not).
+        for name, g in names.items():
+            if name.split("_", 1)[0] in FINGERS and name != "thumb_metacarpal":
+                pad_geoms.add(g)
+    others = [int(g) for g in scene.hand if int(g) not in pad_geoms]
+    centre = np.asarray(model.body(OBJECT_BODY).pos, dtype=float).copy()
+    pos0 = np.asarray(pos0, dtype=float)
+    quat0 = np.asarray(quat0, dtype=float)
+    rotation_bound = np.radians(min(max_rotation_deg, GRASP_MAX_ROTATION_DEG.get(grasp, 90.0)))
+
+    balancing = [False]
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        pos, quat = _compose(x, pos0, quat0, centre)
+        scene.pose(pos, quat)
+        # Contact groups: 1 mm of gap or depth costs 1.
+        gaps = []
+        for k, (weight, group) in enumerate(zip(weights, groups, strict=True)):
+            gap = min(scene.object_distance(g) for g in group) * 1000.0
+            # A wrapping finger only has to reach the object (the palm, group 0, lies on it).
+            gaps.append(weight * (max(gap, 0.0) if wrap and k > 0 else gap))
+        # Anything else inside the object (or closer than the clearance) costs three times as
+        # much; so does the hand closer to the table than its clearance.
+        # (Distances beyond 2 cm only matter as "far enough": MuJoCo stops looking there.)
+        inside = [
+            3.0 * max(0.0, clearance_m - scene.object_distance(g, 0.02)) * 1000.0 for g in others
+        ]
+        table = [
+            3.0 * max(0.0, table_clearance_m - scene.table_distance(g, 0.02)) * 1000.0
+            for g in scene.hand
+        ]
+        # Opposition: the pads' contact normals, weighted by the share of the grip each
+        # presses with, cancel (the object is in balance between them, not squeezed out); a
+        # unit imbalance costs as much as 20 mm of gap.
+        balance: list[float] = []
+        if shares is not None and balancing[0]:
+            nearest = [min(group, key=scene.object_distance) for group in groups]
+            total = sum(w * scene.outward_normal(g) for w, g in zip(shares, nearest, strict=True))
+            balance = list(BALANCE_WEIGHT * np.asarray(total))
+        # A weak pull toward the nominal pose: 10 mm or ~6 degrees away costs as much as 0.5 mm
+        # of gap at one pad; it decides along the object's symmetries (a ball, a can's axis).
+        prior = [prior_mm * v * 1000.0 for v in x[:3]] + [prior_mm * 10.0 * v / 0.1 for v in x[3:]]
+        return np.asarray(gaps + inside + table + balance + prior)
+
+    vertical = max_shift_m if max_vertical_shift_m is None else max_vertical_shift_m
+    bounds = (
+        np.array([-max_shift_m, -max_shift_m, -vertical] + [-rotation_bound] * 3),
+        np.array([max_shift_m, max_shift_m, vertical] + [rotation_bound] * 3),
+    )
+    # Two stages: the pads onto the surface, then (for opposed grasps) the balance of their
+    # normals from there: from a start with pads deep inside the object the normals mean
+    # little and the balance alone would settle in a poor pose.
+    start = np.zeros(6)
+    for stage in (False, True) if shares is not None else (False,):
+        balancing[0] = stage
+        solution = least_squares(
+            residuals, start, bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
+            max_nfev=40,
+        )  # fmt: skip
+        start = solution.x
+    pos, quat = _compose(solution.x, pos0, quat0, centre)
+    scene.pose(pos, quat)
+    gaps = tuple(min(scene.object_distance(g) for g in group) * 1000.0 for group in groups)
+    clearance = min((scene.object_distance(g) for g in others), default=np.inf) * 1000.0
+    table = min(scene.table_distance(g) for g in scene.hand) * 1000.0
+    return Placement(
+        pos=pos,
+        quat=quat,
+        pad_gap_mm=gaps,
+        clearance_mm=float(clearance),
+        table_mm=float(table),
+        evaluations=scene.evaluations,
+    )
+
+
+def approach_directions(quat: Sequence[float], tilt_deg: float = 35.0) -> list[np.ndarray]:
+    """Candidate reach directions (world, unit; the wrist moves along them to the object): the
+    way the palm faces, then that tilted by `tilt_deg` toward the fingertips, the wrist, the
+    thumb and the little finger (a pinch whose pads meet the ball above or below its equator
+    is reached along its own tilt, not straight down)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=float))
+    rot = rot.reshape(3, 3)
+    facing, along, across = -rot[:, 2], rot[:, 0], rot[:, 1]
+    tilt = np.radians(tilt_deg)
+    out = [facing]
+    for axis in (along, -along, across, -across):
+        out.append(np.cos(tilt) * facing + np.sin(tilt) * axis)
+    return out
+
+
+def approach_distance(
+    model: mujoco.MjModel,
+    times: np.ndarray,
+    postures_deg: np.ndarray,
+    pos: Sequence[float],
+    quat: Sequence[float],
+    direction: Sequence[float],
+    approach_s: float,
+    *,
+    at_least_m: float = 0.0,
+    tolerance_m: float = 0.001,
+    clearance_m: float = 0.002,
+    before_close: bool = False,
+    step_m: float = 0.005,
+    limit_m: float = 0.1,
+    every: int = 8,
+) -> float:
+    """How far back along `direction` (unit, world: the wrist moves along +direction to reach
+    the object) the wrist must start, arriving along a minimum-jerk path during the last
+    `approach_s` of the glove trial (times, s; postures_deg: (N, 20) targets), so that the
+    closing hand never sweeps through the object: no hand geom is ever deeper in it than it
+    ends in the final grasp plus `tolerance_m` (a thumb whose path crosses the ball before it
+    comes to rest beside it would shove the ball away), and the open hand starts clear of it.
+    The smallest such distance from `at_least_m` in steps of `step_m`, at most `limit_m`.
+    before_close: the wrist arrives before the glove starts closing (a wrapping hand: its
+    fingers close on the object after the palm has come to it), so only the open hand's start
+    must be clear; the fingers may then meet the object as deep as they end in the grasp."""
+    times = np.asarray(times, dtype=float)
+    postures = np.asarray(postures_deg, dtype=float)
+    direction = np.asarray(direction, dtype=float)
+    direction = direction / np.linalg.norm(direction)
+    pos = np.asarray(pos, dtype=float)
+    quat = np.asarray(quat, dtype=float)
+    scene = _Scene(model, postures[-1])
+    scene.pose(pos, quat)
+    allowed = np.array([min(scene.object_distance(int(g)), 0.0) for g in scene.hand])
+    allowed -= tolerance_m
+    end = float(times[-1])
+    start = end - approach_s
+    rows = [0] if before_close else list(range(0, len(times) - 1, every))
+    # The posture and the distance of every frame to the object with the wrist in place; the
+    # wrist's offset along the approach only moves the hand, so each candidate distance
+    # re-poses the same postures.
+    back = max(0.0, at_least_m)
+    while back <= limit_m + 1e-12:
+        clear = True
+        for k in rows:
+            tau = (times[k] - start) / approach_s if approach_s > 0 else 1.0
+            shift = back if before_close else back * (1.0 - minimum_jerk(tau))
+            scene.set_posture(postures[k])
+            scene.pose(pos - shift * direction, quat)
+            # The open hand (first frame) starts clear; later frames may go no deeper than the
+            # final grasp does.
+            floor = np.full(len(allowed), clearance_m) if k == 0 else allowed
+            for i, g in enumerate(scene.hand):
+                if scene.object_distance(int(g), 0.01) < floor[i]:
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:
+            return back
+        back += step_m
+    return limit_m
