@@ -69,7 +69,11 @@ GRIP_FINGERS: dict[str, tuple[str, ...]] = {
     "power": FINGERS,
     "precision": ("thumb", "index"),
     "lateral": ("thumb", "index"),
-    "extension": FINGERS,
+    # Extension: thumb and index press with the regulated force; middle, ring and little lie on
+    # the far cover at the glove's posture (stiff servos). With all four force-regulated, a
+    # thumb not opposite their force centroid turns the book (each finger yields to keep its
+    # force): 15-25 degrees about the upright in most trials.
+    "extension": ("thumb", "index"),
     "tripod": ("thumb", "index", "middle"),
 }
 
