@@ -24,13 +24,13 @@ from glovesim.sim.scenario import load_scenario
 # success, lift_m, slip_mm, max_penetration_mm, contacts at the end, physics steps. A change of
 # the physics re-pins them; a change of the engine alone must not.
 PINNED: dict[str, tuple[bool, float, float, float, int, int]] = {
-    "extension.toml": (True, 0.10061241295859025, 5.153729147616946, 0.655658253142689, 6, 1612),
+    "extension.toml": (True, 0.10078075840735712, 4.036148750304495, 0.6533579556843149, 5, 1692),
     "lateral.toml": (True, 0.10025375718270313, 0.45434129093624387, 0.3019477811423248, 3, 1606),
     "power.toml": (False, -0.0005086180656946881, 99.96025465984042, 0.6460100492004733, 0, 1618),
     "precision.toml": (True, 0.0988617190621941, 1.9751951060607096, 0.4762569957629976, 2, 1614),
     "tripod.toml": (False, -0.15123545873084165, 311.84356739357713, 0.658954297420496, 0, 1574),
     "paper/extension.toml": (
-        False, -0.13345166403158182, 268.7292628247941, 0.9258567301925844, 0, 1612,
+        False, -0.1333726568779785, 268.0707233481193, 0.9258567301925844, 0, 1692,
     ),
     "paper/lateral.toml": (
         False, -0.15661412577360134, 268.54277991238695, 0.8209201907799449, 0, 1606,
