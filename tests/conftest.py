@@ -167,3 +167,49 @@ def skin_pixels(image: np.ndarray) -> int:
         & (np.abs(rgb[..., 2] / red - blue_ratio) < 0.07)
     )
     return int(skin.sum())
+
+
+# --- the experiment ----------------------------------------------------------------------------
+
+EXPERIMENT_METHODS = ("paper", "synergy")
+
+
+@pytest.fixture(scope="session")
+def small_experiment(tmp_path_factory):
+    """A two-subject run of `glovesim experiment` (paper, synergy; both protocols) and its
+    report files, shared by the experiment test modules."""
+    from glovesim.experiment import run_experiment
+
+    out = tmp_path_factory.mktemp("experiment")
+    result, paths = run_experiment(
+        out,
+        subjects=2,
+        seed=3,
+        trials=2,
+        methods=EXPERIMENT_METHODS,
+        protocol="both",
+        progress=False,
+    )
+    return result, paths
+
+
+def write_reference_file(path, seed: int) -> None:
+    """An angles-only recording of one synthetic person (a stand-in for a CyberGlove file)."""
+    from glovesim.data import write_recording
+    from glovesim.subjects import make_subjects
+
+    subject = make_subjects(1, seed)[0]
+    rng = np.random.default_rng(seed)
+    pieces = []
+    for pattern in ("cylindrical", "spherical", "tip", "power", "precision"):
+        for k in range(2):
+            t, angles = subject.motion(pattern, rng)
+            pieces.append(
+                Recording(
+                    trial=[f"{pattern}_{k}"] * len(t),
+                    pattern=[pattern] * len(t),
+                    t=t,
+                    angles=angles,
+                )
+            )
+    write_recording(path, Recording.concatenate(pieces), decimals=3)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import csv
 import json
 
 import numpy as np
 import pytest
+from conftest import EXPERIMENT_METHODS as METHODS
+from conftest import write_reference_file
 
 from glovesim.cli import main
-from glovesim.data import Recording, write_recording
 from glovesim.experiment import (
     PHASES,
     PROTOCOLS,
@@ -19,83 +19,8 @@ from glovesim.experiment import (
     run_experiment,
     synthetic_cohort,
 )
-from glovesim.joints import FINGERS, JOINT_NAMES
 from glovesim.paths import shared_dir
-from glovesim.scoring import COLUMNS, PAPER_TABLE_I
-from glovesim.subjects import ADL_GRASPS, make_subjects
-
-METHODS = ("paper", "synergy")
-
-
-@pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("experiment")
-    result, paths = run_experiment(
-        out, subjects=2, seed=3, trials=2, methods=METHODS, protocol="both", progress=False
-    )
-    return result, paths
-
-
-def test_outputs_exist_and_parse(small_run) -> None:
-    result, paths = small_run
-    assert set(paths) == {"markdown", "csv", "heatmap", "summary"}
-    summary = json.loads(paths["summary"].read_text())
-    assert summary["methods"] == list(METHODS)
-    assert summary["protocols"] == list(PROTOCOLS)
-    assert summary["grasps"] == list(ADL_GRASPS)
-    assert summary["subjects"] == ["s01", "s02"]
-    assert summary["paper_table_i"]["power"]["ring"] == 12.5
-    for method in METHODS:
-        for protocol in PROTOCOLS:
-            for phase in PHASES:
-                cell = summary["results"][method][protocol][phase]
-                assert cell["average"] == pytest.approx(
-                    result.average(method, protocol, phase), abs=1e-4
-                )
-                assert 0.5 < cell["average"] < 40.0
-                assert set(cell["mean"]) == {*ADL_GRASPS, "average"}
-                assert set(cell["per_subject"]) == {"s01", "s02"}
-
-    with open(paths["csv"], newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    expected = len(METHODS) * len(PROTOCOLS) * len(PHASES) * (len(ADL_GRASPS) + 1)
-    assert len(rows) == expected * len(COLUMNS)
-    row = next(
-        r
-        for r in rows
-        if (r["method"], r["protocol"], r["phase"], r["grasp"], r["finger"])
-        == ("synergy", "per-subject", "held", "average", "average")
-    )
-    assert float(row["mean"]) == pytest.approx(
-        result.average("synergy", "per-subject", "held"), abs=1e-3
-    )
-    assert row["paper"] == "9.2" and row["subjects"] == "2"
-
-    markdown = paths["markdown"].read_text()
-    assert "## synergy, cross-subject, held grasp" in markdown
-    assert "The paper's Table I" in markdown and "| power | 7.3 | 12.0 |" in markdown
-    assert paths["heatmap"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-def test_table_is_mean_and_std_across_subjects(small_run) -> None:
-    result, _ = small_run
-    values = result.cells["paper"]["per-subject"]["held"]
-    assert values.shape == (2, len(ADL_GRASPS), len(COLUMNS))
-    mean, std = result.table("paper", "per-subject", "held")
-    assert np.allclose(mean[:-1], values.mean(axis=0))
-    assert np.allclose(std[:-1], values.std(axis=0, ddof=1))
-    assert np.allclose(mean[-1], values.mean(axis=1).mean(axis=0))
-    # The average column is the mean of the finger columns, as in the paper.
-    assert np.allclose(values[..., -1], values[..., :-1].mean(axis=-1))
-
-
-def test_deterministic(small_run, tmp_path) -> None:
-    _, first = small_run
-    _, second = run_experiment(
-        tmp_path, subjects=2, seed=3, trials=2, methods=METHODS, protocol="both", progress=False
-    )
-    for key in ("markdown", "csv", "summary", "heatmap"):
-        assert first[key].read_bytes() == second[key].read_bytes(), key
+from glovesim.subjects import ADL_GRASPS
 
 
 def test_cross_subject_calibrates_on_the_others_only() -> None:
@@ -156,43 +81,10 @@ def test_cli_user_errors_exit_2(argv, message, tmp_path, capsys) -> None:
     assert not out.exists() or not any(out.iterdir())
 
 
-def _reference_file(path, seed: int) -> None:
-    """An angles-only recording of one synthetic person (a stand-in for a CyberGlove file)."""
-    subject = make_subjects(1, seed)[0]
-    rng = np.random.default_rng(seed)
-    pieces = []
-    for pattern in ("cylindrical", "spherical", "tip", "power", "precision"):
-        for k in range(2):
-            t, angles = subject.motion(pattern, rng)
-            pieces.append(
-                Recording(
-                    trial=[f"{pattern}_{k}"] * len(t),
-                    pattern=[pattern] * len(t),
-                    t=t,
-                    angles=angles,
-                )
-            )
-    write_recording(path, Recording.concatenate(pieces), decimals=3)
-
-
-def test_reference_recordings(tmp_path) -> None:
+def test_reference_recordings_run(tmp_path) -> None:
     files = [tmp_path / "ref_a.csv", tmp_path / "ref_b.csv"]
     for k, path in enumerate(files):
-        _reference_file(path, k)
-    cohort = reference_cohort(
-        files, ["cylindrical", "spherical", "tip", "power"], ["power", "precision"], seed=1
-    )
-    assert [s.name for s in cohort] == ["ref_a", "ref_b"]
-    for subject in cohort:
-        assert subject.calibration.sensors is not None
-        # power is in both lists: its first trial calibrates, its second is tested.
-        calib_trials = {t.name for t in subject.calibration.trials()}
-        test_trials = {t.name for t in subject.test.trials()}
-        assert f"{subject.name}/power_0" in calib_trials
-        assert test_trials == {
-            f"{subject.name}/power_1",
-            *(f"{subject.name}/precision_{k}" for k in range(2)),
-        }
+        write_reference_file(path, k)
     result, paths = run_experiment(
         tmp_path / "out",
         reference=files,
@@ -207,8 +99,6 @@ def test_reference_recordings(tmp_path) -> None:
         "spherical",
         "tip",
     ]
-    with pytest.raises(ExperimentError, match="no trials of pattern"):
-        reference_cohort(files, ["scissors"], ["power"])
 
 
 def test_synthetic_world_targets() -> None:
@@ -239,14 +129,6 @@ def test_west_recordings_synergy_beats_paper_per_subject() -> None:
         paper = result.cells["paper"]["per-subject"][phase][:, :, -1].mean(axis=1)
         synergy = result.cells["synergy"]["per-subject"][phase][:, :, -1].mean(axis=1)
         assert np.all(synergy < paper - 2.0), (phase, paper, synergy)
-
-
-def test_every_joint_is_scored() -> None:
-    cohort = synthetic_cohort(1, seed=0, trials=1)
-    assert set(cohort[0].test.angle_names) == set(JOINT_NAMES)
-    assert cohort[0].test.patterns() == list(ADL_GRASPS)
-    assert len(FINGERS) + 1 == len(COLUMNS)
-    assert set(PAPER_TABLE_I) == {*ADL_GRASPS, "average"}
 
 
 def test_one_subject_runs_the_protocol_that_applies(tmp_path) -> None:
