@@ -91,6 +91,20 @@ class SensorRange:
         return cls(low=sensors.min(axis=0), high=sensors.max(axis=0), margin=margin)
 
     @property
+    def span(self) -> np.ndarray:
+        """high - low, 1 where a sensor never moved during calibration (no division by zero)."""
+        span = self.high - self.low
+        return np.where(span > 0, span, 1.0)
+
+    def normalise(self, sensors: np.ndarray) -> np.ndarray:
+        """Sensors as fractions of the calibrated range: 0 at the minimum, 1 at the maximum."""
+        return (sensors - self.low) / self.span
+
+    def normalise_clamped(self, sensors: np.ndarray) -> np.ndarray:
+        """`normalise` of sensors first clamped to the range plus its margin."""
+        return self.normalise(np.clip(sensors, self.clamp_low, self.clamp_high))
+
+    @property
     def clamp_low(self) -> np.ndarray:
         return self.low - self.margin * (self.high - self.low)
 

@@ -69,9 +69,8 @@ class CubicEstimator(Estimator):
         super().__init__(joint_names, patterns, sensor_range, settings)
         self.coefficients = np.asarray(coefficients, dtype=float)
         self._sensor = own_sensor_index(self.joint_names)
-        span = sensor_range.high - sensor_range.low
         self._low = sensor_range.low
-        self._span = np.where(span > 0, span, 1.0)
+        self._span = sensor_range.span
 
     @classmethod
     def fit(cls, calibration_set: Recording, settings: FitSettings) -> CubicEstimator:
@@ -85,8 +84,7 @@ class CubicEstimator(Estimator):
         if not joints:
             raise CalibrationError(f"{calibration_set.source}: no angle columns to calibrate on")
         sensor_range = SensorRange.of(calibration_set.sensors, settings.clamp_margin)
-        span = sensor_range.high - sensor_range.low
-        u = (calibration_set.sensors - sensor_range.low) / np.where(span > 0, span, 1.0)
+        u = sensor_range.normalise(calibration_set.sensors)
         coefficients = fit_own_sensor_cubics(u, calibration_set.angle_matrix(joints), joints)
         return cls(
             joints,

@@ -227,13 +227,11 @@ class Personalisation:
 
     @property
     def span(self) -> np.ndarray:
-        span = self.sensor_range.high - self.sensor_range.low
-        return np.where(span > 0, span, 1.0)
+        return self.sensor_range.span
 
     def normalised_sensors(self, sensors: np.ndarray) -> np.ndarray:
         """u = (s - low) / span of sensors clamped to the range plus the extrapolation margin."""
-        clamped = np.clip(sensors, self.sensor_range.clamp_low, self.sensor_range.clamp_high)
-        return (clamped - self.sensor_range.low) / self.span
+        return self.sensor_range.normalise_clamped(sensors)
 
     def features(self, sensors: np.ndarray) -> np.ndarray:
         """The normalised bends z (N, 5) of raw sensors (N, 5)."""
@@ -290,12 +288,12 @@ def personalise(
     (N, 5), angles (N, J) in `joints` order, every value finite). The one mechanism used both
     for pool subjects when pretraining and for a user when calibrating."""
     sensor_range = SensorRange.of(sensors, options["extrapolation_margin"])
-    span = sensor_range.high - sensor_range.low
-    u = (sensors - sensor_range.low) / np.where(span > 0, span, 1.0)
+    u = sensor_range.normalise(sensors)
+    moved = sensor_range.high > sensor_range.low
     linearisation = np.zeros((_N, 4))
     for i, finger in enumerate(FINGERS):
         _, j2, j3 = flexion_joints(finger)
-        if j2 not in joints or span[i] <= 0:
+        if j2 not in joints or not moved[i]:
             linearisation[i] = [0.0, 100.0, 0.0, 0.0]  # the sensor on a 0..100 scale
             continue
         target = angles[:, joints.index(j2)]
@@ -331,9 +329,7 @@ def evaluate_cubics(
 
 def cubic_input(sensors: np.ndarray, sensor_range: SensorRange) -> np.ndarray:
     """u of sensors clamped to the calibrated range plus the settings' margin (the cubics')."""
-    width = sensor_range.high - sensor_range.low
-    clamped = np.clip(sensors, sensor_range.clamp_low, sensor_range.clamp_high)
-    return (clamped - sensor_range.low) / np.where(width > 0, width, 1.0)
+    return sensor_range.normalise_clamped(sensors)
 
 
 def population_normalised(prior: PopulationPrior, z: np.ndarray) -> np.ndarray:

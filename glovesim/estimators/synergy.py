@@ -126,9 +126,8 @@ class SynergyEstimator(Estimator):
         self.measurement_means = np.asarray(measurement_means, dtype=float)  # (K, 5) H mu
         self.measurement_precisions = np.asarray(measurement_precisions, dtype=float)  # (K,5,5)
         self.measurement_log_dets = np.asarray(measurement_log_dets, dtype=float)  # (K,)
-        span = sensor_range.high - sensor_range.low
         self._low = sensor_range.low
-        self._span = np.where(span > 0, span, 1.0)
+        self._span = sensor_range.span
 
     # --- fitting ------------------------------------------------------------------------------
 
@@ -167,8 +166,8 @@ class SynergyEstimator(Estimator):
         # the paper's cubics; the stored range carries that wider clamp.
         margin = max(settings.clamp_margin, opts["extrapolation_margin"])
         sensor_range = SensorRange.of(sensors, margin)
-        span = sensor_range.high - sensor_range.low
-        u = (sensors - sensor_range.low) / np.where(span > 0, span, 1.0)
+        u = sensor_range.normalise(sensors)
+        moved = sensor_range.high > sensor_range.low
 
         # Linearise each sensor onto the joint it sits over (j2); a finger whose j2 is absent
         # keeps its sensor on a 0..100 scale.
@@ -176,7 +175,7 @@ class SynergyEstimator(Estimator):
         sensed: list[str | None] = []
         for i, finger in enumerate(FINGERS):
             j2 = flexion_joints(finger)[1]
-            if j2 in joints and span[i] > 0:
+            if j2 in joints and moved[i]:
                 coef = fit_linearisation(
                     u[:, i], angles[:, joints.index(j2)], opts["linearisation_ridge"]
                 )
