@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from glovesim.atomic import atomic_write
+from glovesim.blas import one_blas_thread
 from glovesim.data import (
     ESTIMATE_DECIMALS,
     Recording,
@@ -492,7 +492,7 @@ def estimate_file(
     # One BLAS thread: the estimator's products are small (a block of 8192 frames), and
     # OpenBLAS's worker threads spin: on a busy 2-core machine two threads took 2.5x the CPU
     # time and wall time of one (benchmarks/io.py).
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         write_recording_blocks(output, blocks, decimals=ESTIMATE_DECIMALS)
     sensors = recording.sensors
     assert sensors is not None

@@ -32,6 +32,7 @@ import numpy as np
 
 from glovesim.atomic import atomic_write
 from glovesim.backends import Backend, make_backend
+from glovesim.blas import one_blas_thread
 from glovesim.errors import DataFormatError, GlovesimError
 from glovesim.limits import MAX_SUBJECT_NUMBER, MAX_SUBJECTS, check_count, check_seed
 from glovesim.outputs import check_outputs
@@ -336,12 +337,10 @@ def cell_rows(cells: Sequence[Cell]) -> list[dict[str, Any]] | str:
     BLAS runs single-threaded meanwhile: a backend runs one process per core, and OpenBLAS's
     spinning threads made the synthetic calibration's small fits three times slower on a busy
     2-core machine (glovesim.calibration does the same for `glovesim estimate`)."""
-    from threadpoolctl import threadpool_limits
-
     from glovesim.sim.runner import run_scenario
 
     rows = []
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         for cell in cells:
             try:
                 result = run_scenario(cell.scenario, log_fps=None, perturbation=cell.perturbation)

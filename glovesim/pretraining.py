@@ -32,9 +32,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from glovesim.atomic import atomic_write
+from glovesim.blas import one_blas_thread
 from glovesim.data import Recording, read_recording
 from glovesim.errors import CalibrationError, DataFormatError, GlovesimError
 from glovesim.estimators.base import FitSettings, SensorRange
@@ -440,7 +440,7 @@ def pretrain(
     )
     # One BLAS thread: the products are small, and OpenBLAS's spinning worker threads made
     # the EM seven times slower on a busy 2-core machine.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _pretrain(pool, patterns, seed, options)
 
 

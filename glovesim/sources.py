@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from glovesim.blas import one_blas_thread
 from glovesim.data import Recording, read_recording
 from glovesim.errors import ScenarioError
 from glovesim.estimators.base import Estimator
@@ -169,19 +170,21 @@ def _synthetic_calibration(
     """One synthetic calibration per subject, seed, rate, method and trial count in a process:
     everything it depends on is in the key and the synthesis is deterministic, so the five
     scenarios of scenarios/paper/ (same subject and seed) calibrate once instead of five times.
-    Estimators are used read-only (estimate, estimate_frame)."""
+    Estimators are used read-only (estimate, estimate_frame). On one BLAS thread
+    (glovesim.blas): its fits are small, and OpenBLAS's default threads made them slower."""
     from glovesim.calibration import fit_estimator
     from glovesim.subjects import REPRESENTATIVE_PATTERNS
     from glovesim.synth import synthesize
 
-    calibration_set = synthesize(
-        [subject_for(subject, seed)],
-        REPRESENTATIVE_PATTERNS,
-        trials=trials,
-        seed=seed,
-        rate_hz=rate_hz,
-    )
-    return fit_estimator(calibration_set, method=method)
+    with one_blas_thread():
+        calibration_set = synthesize(
+            [subject_for(subject, seed)],
+            REPRESENTATIVE_PATTERNS,
+            trials=trials,
+            seed=seed,
+            rate_hz=rate_hz,
+        )
+        return fit_estimator(calibration_set, method=method)
 
 
 def frame_angles(
@@ -197,7 +200,8 @@ def frame_angles(
         return frames.reference
     if frames.sensors is None:
         raise ScenarioError(f"{frames.label}: has no sensor values for the estimator")
-    estimate = estimator.estimate(frames.sensors)
+    with one_blas_thread():
+        estimate = estimator.estimate(frames.sensors)
     out = np.tile(
         np.asarray(fill if fill is not None else np.zeros(len(JOINT_NAMES))), (len(frames), 1)
     )

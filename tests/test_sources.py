@@ -115,3 +115,23 @@ def test_a_scenario_can_ask_for_the_population_method() -> None:
     assert np.all(np.isfinite(angles))
     pip = JOINT_NAMES.index("index_pip")
     assert abs(angles[-1, pip] - frames.reference[-1, pip]) < 15.0
+
+
+def test_synthetic_calibration_runs_on_one_blas_thread(monkeypatch) -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    import glovesim.calibration as calibration
+
+    seen = []
+    real = calibration.fit_estimator
+
+    def spy(*args, **kwargs):
+        seen.append(
+            [p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]
+        )
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(calibration, "fit_estimator", spy)
+    # A seed no other test uses: the calibration is cached per (subject, seed, rate, method).
+    source = SourceSection(kind="synthetic", seed=4242)
+    calibrate_for_source(source, "paper", "synthetic", trials=2)
+    assert len(seen) == 1 and all(n == 1 for n in seen[0])
