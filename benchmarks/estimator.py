@@ -40,6 +40,22 @@ def latencies_us(call, frames: np.ndarray) -> np.ndarray:
     return out
 
 
+def interleaved_latencies_us(
+    stream: np.ndarray, first, second, second_per_block: int = 1000
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame latencies [us] of two calls, each warmed up, then measured in 20 alternating
+    blocks of 1000 frames so that both see the same machine load; `second` takes the first
+    `second_per_block` frames of each block (a slow baseline needs fewer)."""
+    latencies_us(first, stream[:2000])
+    latencies_us(second, stream[: min(2000, second_per_block)])
+    first_parts, second_parts = [], []
+    for block in range(20):
+        frames = stream[block * 1000 : (block + 1) * 1000]
+        first_parts.append(latencies_us(first, frames))
+        second_parts.append(latencies_us(second, frames[:second_per_block]))
+    return np.concatenate(first_parts), np.concatenate(second_parts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=1_000_000)
@@ -60,14 +76,9 @@ def main() -> None:
         f"{len(estimator.joint_names)} joints; frames drawn from {len(pool)} ADL-grasp samples"
     )
 
-    # Warm up both, then measure them interleaved, so that both see the same machine load.
-    latencies_us(estimator.estimate_frame, stream[:2000])
-    fast_parts, plain_parts = [], []
-    for block in range(20):
-        frames = stream[block * 1000 : (block + 1) * 1000]
-        fast_parts.append(latencies_us(estimator.estimate_frame, frames))
-        plain_parts.append(latencies_us(lambda f: plain_estimate(estimator, f[None]), frames[:50]))
-    fast, plain = np.concatenate(fast_parts), np.concatenate(plain_parts)
+    fast, plain = interleaved_latencies_us(
+        stream, estimator.estimate_frame, lambda f: plain_estimate(estimator, f[None]), 50
+    )
     fast_median, fast_p99 = np.median(fast), np.percentile(fast, 99)
     plain_median, plain_p99 = np.median(plain), np.percentile(plain, 99)
     print("streaming, one frame per call:")
@@ -117,14 +128,10 @@ def main() -> None:
         f"  population {population_fit * 1e3:8.1f} ms   paper {paper_fit * 1e3:8.1f} ms   "
         f"({population_fit / paper_fit:.2f}x); target < 1 s"
     )
-    latencies_us(population.estimate_frame, stream[:2000])
-    paper_parts, population_parts = [], []
-    for block in range(20):
-        frames = stream[block * 1000 : (block + 1) * 1000]
-        paper_parts.append(latencies_us(estimator.estimate_frame, frames))
-        population_parts.append(latencies_us(population.estimate_frame, frames))
-    paper_frame = float(np.median(np.concatenate(paper_parts)))
-    population_all = np.concatenate(population_parts)
+    paper_all, population_all = interleaved_latencies_us(
+        stream, estimator.estimate_frame, population.estimate_frame
+    )
+    paper_frame = float(np.median(paper_all))
     population_frame = float(np.median(population_all))
     print("population estimator (shipped prior), streaming:")
     print(
