@@ -325,16 +325,21 @@ def _mixture_em(
     return log_likelihood, weights / weights.sum(), means, covariances
 
 
+@dataclass(frozen=True)
+class _FitContext:
+    """What every model fit of one pretraining shares (the final fit and each fold's)."""
+
+    joints: tuple[str, ...]
+    patterns: tuple[str, ...]
+    crosstalk: np.ndarray
+    options: PretrainOptions
+    seed: int
+
+
 def _fit_models(
-    data: Sequence[_Normalised],
-    joints: tuple[str, ...],
-    patterns: tuple[str, ...],
-    crosstalk: np.ndarray,
-    options: PretrainOptions,
-    seed: int,
-    blend: float,
-    personal_weight: float,
+    data: Sequence[_Normalised], context: _FitContext, blend: float, personal_weight: float
 ) -> PopulationPrior:
+    options, seed = context.options, context.seed
     z = np.vstack([d.z for d in data])
     angles = np.vstack([d.angles for d in data])
     ridge = _ridge(quadratic_features(z), angles, options.ridge, free_first=True)
@@ -353,9 +358,9 @@ def _fit_models(
         options.restarts,
     )
     return PopulationPrior(
-        joint_names=joints,
-        calibration_patterns=patterns,
-        crosstalk=crosstalk,
+        joint_names=context.joints,
+        calibration_patterns=context.patterns,
+        crosstalk=context.crosstalk,
         ridge=ridge,
         blend=float(blend),
         personal_weight=float(personal_weight),
@@ -370,15 +375,11 @@ def _fit_models(
 
 
 def _choose_blend(
-    data: Sequence[_Normalised],
-    joints: tuple[str, ...],
-    patterns: tuple[str, ...],
-    crosstalk: np.ndarray,
-    options: PretrainOptions,
-    seed: int,
+    data: Sequence[_Normalised], context: _FitContext
 ) -> tuple[float, float, dict[str, float]]:
     """The blend and personal weight with the least error on the prior's joints of people left
     out of the pool (mean absolute error in normalised units, over a grid)."""
+    joints, options = context.joints, context.options
     free = np.array([not is_sensed(j) for j in joints])
     groups = np.array_split(np.arange(len(data)), min(options.folds, len(data)))
     grid = [(b, p) for b in _BLEND_GRID for p in _PERSONAL_GRID]
@@ -387,7 +388,7 @@ def _choose_blend(
     for group in groups:
         held_out = set(group.tolist())
         train = [d for i, d in enumerate(data) if i not in held_out]
-        fold_prior = _fit_models(train, joints, patterns, crosstalk, options, seed, 0.0, 0.0)
+        fold_prior = _fit_models(train, context, 0.0, 0.0)
         ridge_only = replace(fold_prior, blend=1.0)
         for i in group:
             held = data[i]
@@ -454,15 +455,14 @@ def _pretrain(
     pool = [PoolSubject(s.name, _complete(s.recording, joints)) for s in pool]
     crosstalk = _crosstalk(pool, joints, patterns)
     data = _normalise_pool(pool, joints, patterns, crosstalk)
+    context = _FitContext(joints, patterns, crosstalk, options, seed)
     if options.blend is not None:
         blend, personal_weight, scores = options.blend, options.personal_weight or 0.0, {}
     elif len(data) >= 3:
-        blend, personal_weight, scores = _choose_blend(
-            data, joints, patterns, crosstalk, options, seed
-        )
+        blend, personal_weight, scores = _choose_blend(data, context)
     else:
         blend, personal_weight, scores = 0.5, 0.0, {}
-    prior = _fit_models(data, joints, patterns, crosstalk, options, seed, blend, personal_weight)
+    prior = _fit_models(data, context, blend, personal_weight)
     prior.pool.update(
         {
             "subjects": len(pool),
