@@ -200,8 +200,9 @@ def frame_angles(
         return frames.reference
     if frames.sensors is None:
         raise ScenarioError(f"{frames.label}: has no sensor values for the estimator")
-    with one_blas_thread():
-        estimate = estimator.estimate(frames.sensors)
+    # Left on BLAS's default threads: one thread changes the estimate in the last bits, which
+    # tests/test_episode.py's bitwise pins of `glovesim run` would see; the time is the fit's.
+    estimate = estimator.estimate(frames.sensors)
     out = np.tile(
         np.asarray(fill if fill is not None else np.zeros(len(JOINT_NAMES))), (len(frames), 1)
     )
