@@ -1,5 +1,10 @@
 <mujoco model="ball">
-  <!-- Tripod grasp: a 40 mm rubber ball (30 g) on the thumb, index and middle pads. -->
+  <!--
+    Tripod grasp: a 27 mm solid rubber bouncy ball (a common toy size; 10.3 cm3 of rubber at
+    about 1.1 g/cm3: 11 g) on the thumb, index and middle pads. A 40 mm ball (30 g) was larger
+    than the subjects' tripod postures span: the solved pads ended 5-9 mm inside it and their
+    normals did not oppose (0.3-0.8 of the grip left over), so the ball left at the hand-over.
+  -->
   <default>
     <default class="object">
       <!--
@@ -19,7 +24,7 @@
   <worldbody>
     <body name="object">
       <freejoint name="object"/>
-      <geom name="ball" class="object" type="sphere" size="0.02" mass="0.03"/>
+      <geom name="ball" class="object" type="sphere" size="0.0135" mass="0.011"/>
       <site name="object" type="sphere" size="0.004" rgba="1 1 0 1" group="4"/>
     </body>
   </worldbody>
