@@ -20,7 +20,7 @@ def test_required_contacts_name_what_is_missing() -> None:
 
 
 def test_a_resting_object_loads_the_palm_with_its_weight() -> None:
-    # The 30 g ball rests on the upturned palm (the hand is welded to its mocap body): the
+    # The tripod's ball rests on the upturned palm (the hand is welded to its mocap body): the
     # palm's normal force is the ball's weight, along a normal pointing up into the ball.
     model = build_scene(
         None,
@@ -33,7 +33,8 @@ def test_a_resting_object_loads_the_palm_with_its_weight() -> None:
     mujoco.mj_step(model, data, nstep=250)
     snapshot = ContactReader(model).read(data, geometry=True)
     assert "palm" in snapshot.parts
-    assert snapshot.total_force == pytest.approx(0.03 * 9.81, rel=0.15)
+    weight = float(model.body("object").mass[0]) * -float(model.opt.gravity[2])
+    assert snapshot.total_force == pytest.approx(weight, rel=0.15)
     assert np.allclose(snapshot.normals[:, 2], 1.0, atol=0.2)
 
 
