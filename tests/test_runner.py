@@ -37,7 +37,6 @@ def results() -> dict:
 _NOT_YET = {
     "power": "the fingers wrap the can from one side; the glove's power thumb, adducted over "
     "the fingers, does not reach around a 66 mm can, and the can slides out at the lift",
-    "tripod": "the three pads do not oppose each other: the ball leaves at the hand-over",
 }
 
 
