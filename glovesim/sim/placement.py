@@ -109,7 +109,13 @@ GRASP_MAX_ROTATION_DEG: dict[str, float] = {"power": 5.0}
 # How much each group's gap counts (default 1): a power grasp holds the can against the palm,
 # so the palm must be on it; a wrap posture that does not fit the can exactly then puts its
 # fingertips a little inside it, where the grip loop backs them off to their target force.
-GRASP_PAD_WEIGHTS: dict[str, tuple[float, ...]] = {"power": (4.0, 1.0, 1.0, 1.0, 1.0, 1.0)}
+# The lateral pinch's gaps count less than the opposition of its pads: a pad a millimetre off
+# the key is closed by the grip loop, a thumb on the key's edge instead of its face (a pose
+# that fits both gaps but not the balance) lets the key turn out of the pinch.
+GRASP_PAD_WEIGHTS: dict[str, tuple[float, ...]] = {
+    "power": (4.0, 1.0, 1.0, 1.0, 1.0, 1.0),
+    "lateral": (0.3, 0.3),
+}
 
 
 @dataclass(frozen=True)
