@@ -35,8 +35,6 @@ def results() -> dict:
 # Measured with the grip force loop, object friction by priority and the disturbance test
 # (docs/hand-model.md): these reference grasps do not hold yet.
 _NOT_YET = {
-    "power": "the fingers wrap the can from one side; the glove's power thumb, adducted over "
-    "the fingers, does not reach around a 66 mm can, and the can slides out at the lift",
     "extension": "the book turns more than 15 degrees in the grip after the hand-over",
     "tripod": "the three pads do not oppose each other: the ball leaves at the hand-over",
 }

@@ -1,5 +1,11 @@
 <mujoco model="can">
-  <!-- Power grasp: a 330 ml drink can, 66 mm across and 122 mm tall, partly drunk (250 g). -->
+  <!--
+    Power grasp: a 250 ml slim drink can (the energy-drink size: 53 mm across, 134 mm tall;
+    Ball's "250 ml slim" can), full: 250 ml of drink (about 260 g) and a 10 g can, 0.27 kg.
+    The glove's power posture (Feix "small diameter" / Kamakura "power grip-standard") is a
+    tighter wrap than a 66 mm 330 ml can, which it wraps from one side only; around this one
+    the fingers reach the far side.
+  -->
   <default>
     <default class="object">
       <!--
@@ -20,7 +26,7 @@
   <worldbody>
     <body name="object">
       <freejoint name="object"/>
-      <geom name="can" class="object" type="cylinder" size="0.033 0.061" mass="0.25"/>
+      <geom name="can" class="object" type="cylinder" size="0.0265 0.067" mass="0.27"/>
       <site name="object" type="sphere" size="0.004" rgba="1 1 0 1" group="4"/>
     </body>
   </worldbody>
