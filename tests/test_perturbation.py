@@ -95,7 +95,9 @@ def test_a_perturbation_moves_the_wrist_and_changes_the_object() -> None:
     hand = ~geoms
     assert np.array_equal(moved.model.geom_friction[hand], plain.model.geom_friction[hand])
     # The run uses it (and a setup prepared otherwise is refused).
-    assert run_scenario(scenario, log_fps=None, setup=moved).model.body_mass[body] == 0.5
+    assert run_scenario(scenario, log_fps=None, setup=moved).model.body_mass[body] == pytest.approx(
+        2.0 * plain.model.body_mass[body]
+    )
     with pytest.raises(ValueError, match="another perturbation"):
         run_scenario(scenario, setup=plain, perturbation=perturbation)
 
