@@ -36,7 +36,6 @@ def results() -> dict:
 # (docs/hand-model.md): these reference grasps do not hold yet.
 _NOT_YET = {
     "extension": "the book turns more than 15 degrees in the grip after the hand-over",
-    "tripod": "the three pads do not oppose each other: the ball leaves at the hand-over",
 }
 
 
