@@ -32,23 +32,7 @@ def results() -> dict:
     return {r.scenario: r for r in run_path(SCENARIOS_DIR)}
 
 
-# Measured with the grip force loop, object friction by priority and the disturbance test
-# (docs/hand-model.md): these reference grasps do not hold yet.
-_NOT_YET = {
-    "power": "the fingers wrap the can from one side; the glove's power thumb, adducted over "
-    "the fingers, does not reach around a 66 mm can, and the can slides out at the lift",
-}
-
-
-@pytest.mark.parametrize(
-    "grasp",
-    [
-        pytest.param(g, marks=pytest.mark.xfail(reason=_NOT_YET[g], strict=True))
-        if g in _NOT_YET
-        else g
-        for g in GRASPS
-    ],
-)
+@pytest.mark.parametrize("grasp", GRASPS)
 def test_reference_angles_hold_the_object(results: dict, grasp: str) -> None:
     result = results[grasp]
     assert result.success, result.reason
