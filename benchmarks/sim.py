@@ -72,6 +72,9 @@ class OurHand:
         while env.phase_at(env.time_s) != "hold":
             env.step(policy())
         self.model, self.data = env.model, env.data
+        # The scenario runs at its own 5 ms step; steps/s are compared at the model's own 2 ms
+        # (mjcf/hand.xml), the Shadow Hand's step too.
+        self.model.opt.timestep = 0.002
         self.env = env
         self.state = self._save()
 
