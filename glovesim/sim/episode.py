@@ -46,6 +46,7 @@ from glovesim.sim.hand import (
 )
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
 from glovesim.sim.perturbation import Perturbation
+from glovesim.sim.phases import CONTROL_DT as CONTROL_DT
 from glovesim.sim.phases import DISTURBANCE_DIRECTIONS as DISTURBANCE_DIRECTIONS
 
 # PHASES and minimum_jerk (glovesim.sim.phases) stay importable from here, as when the engine
@@ -61,8 +62,6 @@ if TYPE_CHECKING:
 __all__ = ["CONTROL_DT", "LOG_FPS", "Episode", "ScenarioSetup"]
 
 LOG_FPS = 30.0
-# Joint targets and the wrist are updated at 100 Hz, the DG5's rate.
-CONTROL_DT = 0.01
 # A hand that starts deeper than this inside its object is a badly posed scenario.
 INITIAL_OVERLAP_M = 0.001
 # Phase boundaries are sums of durations: a tick this close to one belongs to the next phase.

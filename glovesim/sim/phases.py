@@ -42,6 +42,7 @@ if TYPE_CHECKING:
     from glovesim.sim.scenario import Scenario
 
 __all__ = [
+    "CONTROL_DT",
     "DISTURBANCE_DIRECTIONS",
     "LIVE_PHASE",
     "PHASES",
@@ -50,6 +51,9 @@ __all__ = [
     "live_phases",
     "minimum_jerk",
 ]
+
+# Joint targets and the wrist are updated at 100 Hz, the DG5's rate: one engine tick.
+CONTROL_DT = 0.01
 
 PHASES: tuple[str, ...] = ("settle", "close", "squeeze", "release", "lift", "hold", "disturb")
 # The disturbance test (DexGraspNet's): gravity turned into each of these world directions in

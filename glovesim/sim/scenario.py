@@ -36,6 +36,7 @@ from glovesim.limits import MAX_SCENARIO_BYTES
 from glovesim.paths import packaged_scenario
 from glovesim.sim.confinement import allowed_roots, check_mjcf, confine
 from glovesim.sim.grip import GRIP_MODES, GripSettings
+from glovesim.sim.phases import CONTROL_DT
 
 __all__ = [
     "PLACEMENTS",
@@ -177,7 +178,7 @@ class SuccessSection:
 @dataclass(frozen=True)
 class PhysicsSection:
     """timestep_s: the physics step of `glovesim run`, s; None keeps the model's own (2 ms,
-    mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.episode.CONTROL_DT)
+    mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.phases.CONTROL_DT)
     into whole steps. MuJoCo stiffens no contact beyond two steps (solref time constants below
     2 x timestep are raised to it), so a longer step makes contacts and welds softer."""
 
@@ -467,10 +468,6 @@ def _grip(sec: _Section) -> GripSection:
     return result
 
 
-# The engine's control period (glovesim.sim.episode.CONTROL_DT, the DG5's 100 Hz).
-_CONTROL_DT = 0.01
-
-
 TIMESTEP_RANGE_S: tuple[float, float] = (0.0005, 0.005)
 
 
@@ -485,10 +482,10 @@ def timestep_problem(timestep: float) -> str | None:
         return f"must be at least {low}, got {timestep}"
     if timestep > high:
         return f"must be at most {high}, got {timestep}"
-    steps = _CONTROL_DT / timestep
+    steps = CONTROL_DT / timestep
     if abs(steps - round(steps)) > 1e-6:
         return (
-            f"{timestep} s does not divide the {_CONTROL_DT * 1000:.0f} ms control period "
+            f"{timestep} s does not divide the {CONTROL_DT * 1000:.0f} ms control period "
             "into whole steps (e.g. 0.002, 0.0025, 0.005)"
         )
     return None
