@@ -22,6 +22,7 @@ import numpy as np
 from glovesim.atomic import atomic_write
 from glovesim.errors import DataFormatError
 from glovesim.joints import JOINT_NAMES, SENSOR_COLUMNS, ratio_column
+from glovesim.limits import ANGLE_LIMIT_DEG
 from glovesim.table_io import read_csv_columns, read_csv_header, write_csv_blocks
 
 __all__ = [
@@ -51,9 +52,9 @@ MAX_SPAN_S = 36_000.0
 TIME_LIMIT_S = 1e7  # |t|: time since the start of a trial, so a few hours at most in practice
 
 # Physical ranges. The DG5 reports 0..1000; a synthetic glove without saturation (and drift)
-# can leave that range, so files allow one full scale either side. Angles: one full turn.
+# can leave that range, so files allow one full scale either side. Angles: one full turn
+# (glovesim.limits.ANGLE_LIMIT_DEG, shared with calibration files).
 SENSOR_LIMITS = (-1000.0, 2000.0)
-ANGLE_LIMIT_DEG = 360.0
 RATIO_LIMIT = 1000.0  # r_p are blend weights (0..1); the bound only keeps sums finite
 
 # Estimates are written with this many decimals in angle (degrees) and ratio columns: 1e-4
