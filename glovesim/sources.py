@@ -27,6 +27,7 @@ from glovesim.errors import ScenarioError
 from glovesim.estimators.base import Estimator
 from glovesim.joints import JOINT_NAMES
 from glovesim.limits import MAX_GLOVE_SIGNAL_S
+from glovesim.subjects import PostureFit
 
 __all__ = [
     "GloveFrames",
@@ -68,10 +69,12 @@ def subject_for(name: str, seed: int):
     return make_subject(int(name[1:]), seed)
 
 
-def _synthetic_trial(subject, pattern: str, seed: int, rate_hz: float) -> Recording:
+def _synthetic_trial(
+    subject, pattern: str, seed: int, rate_hz: float, fit: PostureFit | None = None
+) -> Recording:
     from glovesim.synth import synthesize
 
-    return synthesize([subject], [pattern], trials=1, seed=seed, rate_hz=rate_hz)
+    return synthesize([subject], [pattern], trials=1, seed=seed, rate_hz=rate_hz, fit=fit)
 
 
 def _angle_matrix(recording: Recording) -> np.ndarray | None:
@@ -111,8 +114,10 @@ def _recording_trial(path: Path, trial: str | None) -> Recording:
     return part
 
 
-def glove_frames(source, pattern: str) -> GloveFrames:
-    """The frames of a scenario's [source] section, performing `pattern`."""
+def glove_frames(source, pattern: str, fit: PostureFit | None = None) -> GloveFrames:
+    """The frames of a scenario's [source] section, performing `pattern`; a synthetic subject's
+    grasp fitted to the scenario's object by `fit` (glovesim.subjects.Subject.motion; a
+    recording is what it is)."""
     if source.kind == "recording":
         part = _recording_trial(Path(source.file), source.trial)
         t = part.t - part.t[0]
@@ -125,7 +130,7 @@ def glove_frames(source, pattern: str) -> GloveFrames:
             label=f"{source.file}:{part.trial[0]}",
         )
     subject = subject_for(source.subject, source.seed)
-    part = _synthetic_trial(subject, pattern, source.seed, source.rate_hz)
+    part = _synthetic_trial(subject, pattern, source.seed, source.rate_hz, fit)
     reference = _angle_matrix(part)
     return GloveFrames(
         t=part.t - part.t[0],

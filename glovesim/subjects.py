@@ -31,7 +31,7 @@ positive away from the palm; finger `_abd` positive toward the thumb side.
 from __future__ import annotations
 
 import zlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -52,6 +52,7 @@ __all__ = [
     "OPEN_POSTURE",
     "OPTIONAL_PATTERNS",
     "REPRESENTATIVE_PATTERNS",
+    "PostureFit",
     "Subject",
     "SubjectError",
     "UnknownPatternError",
@@ -74,6 +75,10 @@ ALL_PATTERNS: tuple[str, ...] = CALIBRATION_PATTERNS + ADL_GRASPS
 _J = {name: i for i, name in enumerate(JOINT_NAMES)}
 _NJ = len(JOINT_NAMES)
 _LONG_FINGERS: tuple[str, ...] = FINGERS[1:]
+
+# A grasp fitted to an object: a trial's final posture (20 degrees, JOINT_NAMES order) -> the
+# posture the digits end in on that object (Subject.motion's fit).
+PostureFit = Callable[[np.ndarray], np.ndarray]
 
 # Anatomical limits every synthetic posture stays within (AAOS norms, slightly widened for
 # the small hyperextension real hands show).
@@ -364,12 +369,20 @@ class Subject:
         return np.clip(final, _LOW, _HIGH)
 
     def motion(
-        self, pattern: str, rng: np.random.Generator, rate_hz: float = 100.0
+        self,
+        pattern: str,
+        rng: np.random.Generator,
+        rate_hz: float = 100.0,
+        fit: PostureFit | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """One open-to-close trial of `pattern`: (time in s, {joint: degrees}) for all 20 joints.
 
         The hand rests open briefly, closes along a minimum-jerk profile (each finger with its
-        own onset and duration, proximal joints leading), then holds the grasp."""
+        own onset and duration, proximal joints leading), then holds the grasp. fit: the
+        grasp of a particular object (glovesim.sim.placement's posture fit): it maps this
+        trial's final posture (20 degrees, JOINT_NAMES order) to the one the subject's digits
+        end in on that object, and the close runs to that one; the random draws are the same
+        with or without it."""
         _check_pattern(pattern)
         if not rate_hz > 0:
             raise SubjectError(f"rate must be positive, got {rate_hz}")
@@ -388,6 +401,8 @@ class Subject:
         start = _vector(OPEN_POSTURE) + np.asarray(self.open_offsets) + open_jitter
         start = np.clip(start, _LOW, _HIGH)
         final = self._final_vector(pattern, grip=grip, jitter=jitter)
+        if fit is not None:
+            final = np.clip(np.asarray(fit(final), dtype=float), _LOW, _HIGH)
         # The start and end of the close, over all fingers and joint levels.
         first = rest + min(0.0, float(onsets.min()) - abs(self.proximal_lead_s))
         shift = max(0.0, -first) + 0.05

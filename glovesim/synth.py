@@ -39,6 +39,7 @@ from glovesim.subjects import (
     ALL_PATTERNS,
     CALIBRATION_PATTERNS,
     REPRESENTATIVE_PATTERNS,
+    PostureFit,
     Subject,
     average_subject,
     make_subjects,
@@ -203,11 +204,14 @@ def synthesize(
     sensor_params: SensorModelParams | None = None,
     rate_hz: float = 100.0,
     include_angles: bool = True,
+    fit: PostureFit | None = None,
 ) -> Recording:
     """Each subject performs each pattern `trials` times wearing the DG5 (and the reference).
 
     Rows are the glove's samples (rate_hz with the model's clock jitter); the angles are the
-    true angles at those instants. Trials are named "<subject>_<pattern>_<k>"."""
+    true angles at those instants. Trials are named "<subject>_<pattern>_<k>". fit: every
+    trial grasps one particular object (Subject.motion's fit); the glove senses the fitted
+    motion."""
     _check(subjects, patterns, trials, rate_hz, seed)
     params = replace(sensor_params or SensorModelParams(), rate_hz=float(rate_hz))
     parts = []
@@ -218,7 +222,7 @@ def synthesize(
                 rng, sensor_seq = _trial_streams(seed, subject.name, pattern, k, _SESSION_TOGETHER)
                 # The motion is generated finer than the glove samples so that interpolating
                 # it at the jittered clock is exact to well under 0.01 degree.
-                t, angles = subject.motion(pattern, rng, rate_hz=4.0 * rate_hz)
+                t, angles = subject.motion(pattern, rng, rate_hz=4.0 * rate_hz, fit=fit)
                 model = DG5SensorModel(params, sensor_seq, glove=glove)
                 times, sensors = model.sense(t, angles)
                 sampled = (

@@ -14,12 +14,20 @@ def _directions(value: float = 1.0) -> dict[str, np.ndarray]:
 
 
 def test_targets_follow_weight_and_friction() -> None:
-    light = GripController("tripod", mass_kg=0.03, friction=0.8)
+    medium = GripController("tripod", mass_kg=0.3, friction=0.8)
     heavy = GripController("tripod", mass_kg=0.6, friction=0.4)
-    assert heavy.total_target_n == pytest.approx(light.total_target_n * 40.0)
-    assert light.target_n["index"] == pytest.approx(GripSettings().min_finger_n)
+    assert heavy.total_target_n == pytest.approx(medium.total_target_n * 4.0)
     # The thumb opposes index and middle: half the grasp's force.
     assert heavy.target_n["thumb"] == pytest.approx(2 * heavy.target_n["index"])
+
+
+def test_the_force_floor_raises_the_whole_grip_and_keeps_it_in_balance() -> None:
+    light = GripController("tripod", mass_kg=0.011, friction=0.8)
+    floor = GripSettings().min_finger_n
+    assert light.target_n["index"] == pytest.approx(floor)
+    assert light.target_n["middle"] == pytest.approx(floor)
+    # The thumb still presses as hard as the two fingers together: a balance the object has.
+    assert light.target_n["thumb"] == pytest.approx(2 * floor)
 
 
 def test_a_free_finger_closes_and_a_pressing_one_settles_at_its_target() -> None:

@@ -117,10 +117,14 @@ class GripController:
         slip_limit = mass_kg * gravity / max(friction, 1e-3)
         self.total_target_n = self.settings.safety_margin * slip_limit
         shares = self._shares(grasp)
-        self.target_n = {
-            f: max(self.settings.min_finger_n, shares[f] * self.total_target_n)
-            for f in self.fingers
-        }
+        # The floor raises the whole grip, not single fingers: the shares are what balances the
+        # object between opposed digits (the thumb against the fingers' sum), and a finger
+        # floored on its own (tripod: thumb 0.5 N against two fingers at 0.5 N each) asks for
+        # forces no equilibrium has; the loop then pushes the object toward the thumb for as
+        # long as it runs (a steady creep of the pinched ball, 10 mm over the hold).
+        least_share = min(shares[f] for f in self.fingers)
+        self.total_target_n = max(self.total_target_n, self.settings.min_finger_n / least_share)
+        self.target_n = {f: shares[f] * self.total_target_n for f in self.fingers}
         self.offset_deg = np.zeros(len(JOINT_NAMES))
         self._joints = {
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])

@@ -40,6 +40,7 @@ from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 from glovesim.sim.phases import minimum_jerk
 
 __all__ = [
+    "FITTED_DIGITS",
     "GRASP_PADS",
     "GRASP_PAD_WEIGHTS",
     "WRAP_GRASPS",
@@ -109,13 +110,34 @@ GRASP_MAX_ROTATION_DEG: dict[str, float] = {"power": 5.0}
 # How much each group's gap counts (default 1): a power grasp holds the can against the palm,
 # so the palm must be on it; a wrap posture that does not fit the can exactly then puts its
 # fingertips a little inside it, where the grip loop backs them off to their target force.
-# The lateral pinch's gaps count less than the opposition of its pads: a pad a millimetre off
-# the key is closed by the grip loop, a thumb on the key's edge instead of its face (a pose
-# that fits both gaps but not the balance) lets the key turn out of the pinch.
+# (The lateral pinch's gaps counted 0.3 while its posture was not fitted: the wrist alone
+# could not put both pads on the key's faces and in balance. Fitted, the digits close the
+# gaps: 37 of 40 reference lateral runs hold with weight 1, 35 with 0.3.)
 GRASP_PAD_WEIGHTS: dict[str, tuple[float, ...]] = {
     "power": (4.0, 1.0, 1.0, 1.0, 1.0, 1.0),
-    "lateral": (0.3, 0.3),
 }
+
+
+# The digits whose posture a person fits to the object they take, per grasp (fit_digits): the
+# digits of the grasp's contact groups. A wrap (power) is not fitted: its fingers close onto
+# the can and stop there.
+FITTED_DIGITS: dict[str, tuple[str, ...]] = {
+    "precision": ("thumb", "index"),
+    "lateral": ("thumb", "index"),
+    "tripod": ("thumb", "index", "middle"),
+    "extension": FINGERS,
+}
+# How far a fitted joint may move from the posture it is given, either way (degrees), and what
+# moving it costs: FIT_COST_PER_DEG x degrees, in mm of gap (10 degrees at an MCP move a
+# fingertip about 15 mm; the grasp's fit wins over the posture it starts from, but among
+# fitting postures the nearest one is taken).
+FIT_BOUND_DEG = 25.0
+FIT_COST_PER_DEG = 0.1
+# The thumb may not end inside another digit: its geoms keep this far from the fingers'.
+SELF_CLEARANCE_M = 0.001
+_FIT_NFEV = 60
+# The opened start of a posture fit: this much less flexion at each fitted flexion joint.
+FIT_OPENING_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -124,7 +146,9 @@ class Placement:
 
     pad_gap_mm: signed distance of each contact group to the object (negative: inside).
     clearance_mm: smallest distance of the other hand geoms to the object.
-    table_mm: smallest distance of the hand to the table (inf without a table)."""
+    table_mm: smallest distance of the hand to the table (inf without a table).
+    posture_deg: the grasp posture the pose was solved for (JOINT_NAMES order, degrees): the
+        given one, or with fit_digits the fitted one."""
 
     pos: np.ndarray
     quat: np.ndarray
@@ -132,6 +156,7 @@ class Placement:
     clearance_mm: float
     table_mm: float
     evaluations: int
+    posture_deg: np.ndarray | None = None
 
 
 def hand_geom_ids(model: mujoco.MjModel) -> np.ndarray:
@@ -194,7 +219,12 @@ class _Scene:
     def outward_normal(self, geom: int) -> np.ndarray:
         """The direction from the object's nearest point to the geom (a capsule pad's axis):
         the normal of their contact, pointing out of the object."""
-        best, point = np.inf, None
+        return self.contact(geom)[1]
+
+    def contact(self, geom: int) -> tuple[np.ndarray, np.ndarray]:
+        """Where the geom meets the object (the object's nearest point) and the outward normal
+        there (`outward_normal`)."""
+        best, point = np.inf, np.zeros(3)
         fromto = np.zeros(6)
         for o in self.object:
             distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), 0.1, fromto)
@@ -208,12 +238,71 @@ class _Scene:
             centre = centre + along * axis
         direction = centre - point
         length = float(np.linalg.norm(direction))
-        return direction / length if length > 1e-9 else np.zeros(3)
+        return point, (direction / length if length > 1e-9 else np.zeros(3))
+
+    def geom_distance(self, first: int, second: int, distmax: float = 0.02) -> float:
+        return mujoco.mj_geomDistance(self.model, self.data, first, second, distmax, None)
 
     def table_distance(self, geom: int, distmax: float = 0.1) -> float:
         if self.table is None:
             return np.inf
         return mujoco.mj_geomDistance(self.model, self.data, int(geom), self.table, distmax, None)
+
+
+class _PostureFit:
+    """The unknowns of a posture fit: for each fitted digit its joints (the thumb's four; a
+    finger's PIP, MCP and abduction, its DIP following the PIP), in degrees from `base`."""
+
+    def __init__(self, model: mujoco.MjModel, base: np.ndarray, digits: Sequence[str]) -> None:
+        self.base = base.copy()
+        self.rows: list[int] = []
+        self.dip_of: dict[int, tuple[int, float]] = {}
+        for digit in digits:
+            if digit == "thumb":
+                self.rows += [JOINT_NAMES.index(f"thumb_{j}") for j in ("ip", "mcp", "cmc", "abd")]
+                continue
+            pip = JOINT_NAMES.index(f"{digit}_pip")
+            dip = JOINT_NAMES.index(f"{digit}_dip")
+            ratio = base[dip] / base[pip] if base[pip] > 1.0 else 0.7
+            self.dip_of[pip] = (dip, float(np.clip(ratio, 0.0, 1.5)))
+            self.rows += [pip, JOINT_NAMES.index(f"{digit}_mcp"), JOINT_NAMES.index(f"{digit}_abd")]
+        self.size = len(self.rows)
+        ranges = np.degrees(model.jnt_range[[model.joint(name).id for name in JOINT_NAMES]])
+        self._low_deg, self._high_deg = ranges[:, 0], ranges[:, 1]
+        # Bounds of each unknown: FIT_BOUND_DEG either way, inside the joint's range.
+        self.low = [float(max(-FIT_BOUND_DEG, self._low_deg[r] - base[r])) for r in self.rows]
+        self.high = [float(min(FIT_BOUND_DEG, self._high_deg[r] - base[r])) for r in self.rows]
+        self.low = [min(low, 0.0) for low in self.low]
+        self.high = [max(high, 0.0) for high in self.high]
+        # Thumb against the fingers it can reach (the other hand geoms are the object's and
+        # the palm's business, or excluded pairs).
+        self.self_pairs: list[tuple[int, int]] = []
+        if self.size:
+            thumb = [model.geom(f"thumb_{p}").id for p in ("proximal", "distal")]
+            fingers = [
+                model.geom(f"{f}_{p}").id
+                for f in ("index", "middle")
+                for p in ("proximal", "middle", "distal")
+            ]
+            self.self_pairs = [(a, b) for a in thumb for b in fingers]
+
+    def opened(self, degrees: float) -> np.ndarray:
+        """A start (pose unknowns zero) with every fitted flexion joint `degrees` less flexed
+        (within the bounds); the abductions as given."""
+        x = np.zeros(6 + self.size)
+        for k, row in enumerate(self.rows):
+            if not JOINT_NAMES[row].endswith("_abd"):
+                x[6 + k] = max(self.low[k], -degrees)
+        return x
+
+    def posture(self, delta: np.ndarray) -> np.ndarray:
+        out = self.base.copy()
+        for row, change in zip(self.rows, delta, strict=True):
+            out[row] += change
+            if row in self.dip_of:
+                dip, ratio = self.dip_of[row]
+                out[dip] = self.base[dip] + ratio * change
+        return np.clip(out, self._low_deg, self._high_deg)
 
 
 def _rotation(vector: np.ndarray) -> np.ndarray:
@@ -250,15 +339,24 @@ def solve_placement(
     max_shift_m: float = 0.05,
     max_vertical_shift_m: float | None = None,
     max_rotation_deg: float = 15.0,
+    fit_digits: Sequence[str] = (),
 ) -> Placement:
     """The wrist pose that puts `grasp`'s contact parts (GRASP_PADS) of the hand in posture
     `posture_deg` (degrees, JOINT_NAMES order) on the object, without penetration and clear of
     the table, starting from the nominal pose (pos0, quat0). max_vertical_shift_m bounds the
     wrist's world-z shift on its own (an object standing on the table is taken at the height
-    the scenario chose, around its middle, not wherever a curled posture fits its rim)."""
+    the scenario chose, around its middle, not wherever a curled posture fits its rim).
+
+    fit_digits: digits (FINGERS names) whose posture is solved with the pose: a person's
+    fingers end on the object they take, so the subject's own grasp posture is moved as little
+    as it must be (FIT_COST_PER_DEG, at most FIT_BOUND_DEG per joint) for the pads to lie on
+    the object, in balance, with the thumb clear of the other digits; a finger's DIP follows
+    its PIP at the posture's own DIP/PIP ratio. The fitted posture is `posture_deg` of the
+    result."""
     from scipy.optimize import least_squares
 
-    scene = _Scene(model, np.asarray(posture_deg, dtype=float))
+    fit = _PostureFit(model, np.asarray(posture_deg, dtype=float), fit_digits)
+    scene = _Scene(model, fit.base)
     names = {model.geom(int(g)).name: int(g) for g in scene.hand}
     groups = [tuple(names[n] for n in group if n in names) for group in GRASP_PADS[grasp]]
     weights = GRASP_PAD_WEIGHTS.get(grasp, (1.0,) * len(groups))
@@ -281,7 +379,9 @@ def solve_placement(
     balancing = [False]
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        pos, quat = _compose(x, pos0, quat0, centre)
+        pos, quat = _compose(x[:6], pos0, quat0, centre)
+        if fit.size:
+            scene.set_posture(fit.posture(x[6:]))
         scene.pose(pos, quat)
         # Contact groups: 1 mm of gap or depth costs 1.
         gaps = []
@@ -309,26 +409,61 @@ def solve_placement(
             balance = list(BALANCE_WEIGHT * np.asarray(total))
         # A weak pull toward the nominal pose: 10 mm or ~6 degrees away costs as much as 0.5 mm
         # of gap at one pad; it decides along the object's symmetries (a ball, a can's axis).
-        prior = [prior_mm * v * 1000.0 for v in x[:3]] + [prior_mm * 10.0 * v / 0.1 for v in x[3:]]
+        prior = [prior_mm * v * 1000.0 for v in x[:3]] + [prior_mm * 10.0 * v / 0.1 for v in x[3:6]]
+        if fit.size:
+            prior += list(FIT_COST_PER_DEG * x[6:])
+            prior += [
+                3.0 * max(0.0, SELF_CLEARANCE_M - scene.geom_distance(a, b)) * 1000.0
+                for a, b in fit.self_pairs
+            ]
         return np.asarray(gaps + inside + table + balance + prior)
 
     vertical = max_shift_m if max_vertical_shift_m is None else max_vertical_shift_m
     bounds = (
-        np.array([-max_shift_m, -max_shift_m, -vertical] + [-rotation_bound] * 3),
-        np.array([max_shift_m, max_shift_m, vertical] + [rotation_bound] * 3),
+        np.array([-max_shift_m, -max_shift_m, -vertical] + [-rotation_bound] * 3 + fit.low),
+        np.array([max_shift_m, max_shift_m, vertical] + [rotation_bound] * 3 + fit.high),
     )
+    x_scale = [0.01] * 3 + [0.1] * 3 + [5.0] * fit.size
+
     # Two stages: the pads onto the surface, then (for opposed grasps) the balance of their
     # normals from there: from a start with pads deep inside the object the normals mean
     # little and the balance alone would settle in a poor pose.
-    start = np.zeros(6)
-    for stage in (False, True) if shares is not None else (False,):
-        balancing[0] = stage
-        solution = least_squares(
-            residuals, start, bounds=bounds, diff_step=1e-3, x_scale=[0.01] * 3 + [0.1] * 3,
-            max_nfev=40,
-        )  # fmt: skip
-        start = solution.x
-    pos, quat = _compose(solution.x, pos0, quat0, centre)
+    def solve(start: np.ndarray) -> np.ndarray:
+        return least_squares(
+            residuals, start, bounds=bounds, diff_step=1e-3, x_scale=x_scale,
+            max_nfev=40 if not fit.size else _FIT_NFEV,
+        ).x  # fmt: skip
+
+    def cost(x: np.ndarray) -> float:
+        return float(np.sum(residuals(x) ** 2))
+
+    def fits(x: np.ndarray) -> bool:
+        """The pads within 1 mm of the surface and in balance (1 mm of gap's worth)."""
+        values = residuals(x)
+        return bool(np.all(np.abs(values[: len(groups)]) <= 1.0)) and cost(x) <= len(groups) + 1.0
+
+    zero = np.zeros(6 + fit.size)
+    balancing[0] = False
+    x = solve(zero)
+    if shares is not None:
+        balancing[0] = True
+        x = solve(x)
+    if fit.size and shares is not None:
+        # A posture fit has minima a solve cannot leave: pads put on the surface first may sit
+        # side by side on it (both above a ball), and a pinch closed tighter than the object
+        # may hold it in the web, the pads deep inside. So the fit also starts from the pose
+        # with the balance on, and from the digits opened (FIT_OPENING_DEG, then twice that,
+        # less flexion: the pads outside the object, closing onto it), until one fits.
+        for start in (zero, fit.opened(FIT_OPENING_DEG), fit.opened(2.0 * FIT_OPENING_DEG)):
+            if fits(x):
+                break
+            other = solve(start)
+            if cost(other) < cost(x):
+                x = other
+    solution_x = x
+    pos, quat = _compose(solution_x[:6], pos0, quat0, centre)
+    posture = fit.posture(solution_x[6:])
+    scene.set_posture(posture)
     scene.pose(pos, quat)
     gaps = tuple(min(scene.object_distance(g) for g in group) * 1000.0 for group in groups)
     clearance = min((scene.object_distance(g) for g in others), default=np.inf) * 1000.0
@@ -340,6 +475,7 @@ def solve_placement(
         clearance_mm=float(clearance),
         table_mm=float(table),
         evaluations=scene.evaluations,
+        posture_deg=posture,
     )
 
 

@@ -33,7 +33,9 @@ from glovesim.sim.metrics import RunLog, RunResult
 from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import PHASES, minimum_jerk
 from glovesim.sim.placement import (
+    FITTED_DIGITS,
     WRAP_GRASPS,
+    Placement,
     approach_directions,
     approach_distance,
     set_hand_pose,
@@ -41,6 +43,7 @@ from glovesim.sim.placement import (
 )
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
+from glovesim.subjects import PostureFit
 
 __all__ = [
     "CONTROL_DT",
@@ -101,7 +104,9 @@ def prepare_scenario(
     `perturbation`, the wrist's approach pose and the object as it asks
     (glovesim.sim.perturbation)."""
     perturbation = perturbation or Perturbation()
-    frames = glove_frames(scenario.source, scenario.pattern)
+    fitted: list[Placement] = []
+    fit = _object_fit(scenario, fitted)
+    frames = glove_frames(scenario.source, scenario.pattern, fit)
     if len(frames) < 2:
         raise GlovesimError(f"{frames.label}: fewer than two glove frames")
     method = None
@@ -119,7 +124,15 @@ def prepare_scenario(
     hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
     model, hand_pos, hand_quat = _scene(scenario, hand_length_m, perturbation)
     hand_pos, hand_quat, approach = place_wrist(
-        model, scenario, frames, targets, hand_pos, hand_quat, hand_length_m, perturbation
+        model,
+        scenario,
+        frames,
+        targets,
+        hand_pos,
+        hand_quat,
+        hand_length_m,
+        perturbation,
+        placed=fitted[-1] if fitted else None,
     )
     reach_before_close = scenario.grasp in WRAP_GRASPS and not np.any(scenario.hand.approach)
     return ScenarioSetup(
@@ -141,6 +154,55 @@ def prepare_scenario(
 _STANDING_VERTICAL_SHIFT_M = 0.005
 
 
+def _solve(
+    model: mujoco.MjModel,
+    scenario: Scenario,
+    posture: np.ndarray,
+    hand_pos: np.ndarray,
+    hand_quat: np.ndarray,
+    fit_digits: Sequence[str] = (),
+) -> Placement:
+    return solve_placement(
+        model,
+        scenario.grasp,
+        posture,
+        hand_pos,
+        hand_quat,
+        max_vertical_shift_m=_STANDING_VERTICAL_SHIFT_M
+        if scenario.object.support == "table"
+        else None,
+        fit_digits=fit_digits,
+    )
+
+
+def _object_fit(scenario: Scenario, fitted: list[Placement]) -> PostureFit | None:
+    """The fit of a synthetic subject's grasp to the scenario's object ([source].posture =
+    "object"; glovesim.sim.placement.FITTED_DIGITS), for the subject's own hand in the
+    scenario's (unperturbed) scene: the wrist pose and the grasp's digits solved together.
+    Each solution is appended to `fitted` (the run's wrist pose is the last one's)."""
+    source = scenario.source
+    digits = FITTED_DIGITS.get(scenario.grasp, ())
+    if (
+        source.kind == "recording"
+        or source.posture != "object"
+        or not digits
+        or scenario.hand.placement != "solve"
+    ):
+        return None
+    from glovesim.sources import subject_for
+
+    length_mm = scenario.hand.length_mm or subject_for(source.subject, source.seed).hand_length_mm
+    model, hand_pos, hand_quat = _scene(scenario, length_mm / 1000.0)
+
+    def fit(posture: np.ndarray) -> np.ndarray:
+        placed = _solve(model, scenario, np.asarray(posture), hand_pos, hand_quat, digits)
+        fitted.append(placed)
+        assert placed.posture_deg is not None
+        return placed.posture_deg
+
+    return fit
+
+
 def place_wrist(
     model: mujoco.MjModel,
     scenario: Scenario,
@@ -150,6 +212,7 @@ def place_wrist(
     hand_quat: np.ndarray,
     hand_length_m: float,
     perturbation: Perturbation | None = None,
+    placed: Placement | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The wrist pose of a run and its reach (glovesim.sim.placement), written into `model` as
     the hand's initial pose: (position, orientation, approach vector: the wrist starts that far
@@ -161,7 +224,8 @@ def place_wrist(
     is the shortest of a few directions (the scenario's own [hand].approach when it gives
     one) along which the glove's closing hand never sweeps through the object and its open
     hand starts clear of it. A perturbation's wrist error (glovesim.sim.perturbation) is added
-    to the placed wrist, as a tracker's error would be, before the reach is found."""
+    to the placed wrist, as a tracker's error would be, before the reach is found. `placed`:
+    the pose already solved with the grasp's posture fit (`_object_fit`), used as it is."""
     from glovesim.subjects import final_posture
 
     if frames.reference is not None:
@@ -170,16 +234,8 @@ def place_wrist(
         mean = final_posture(scenario.pattern)
         posture = np.array([mean[j] for j in JOINT_NAMES])
     if scenario.hand.placement == "solve":
-        placed = solve_placement(
-            model,
-            scenario.grasp,
-            posture,
-            hand_pos,
-            hand_quat,
-            max_vertical_shift_m=_STANDING_VERTICAL_SHIFT_M
-            if scenario.object.support == "table"
-            else None,
-        )
+        if placed is None:
+            placed = _solve(model, scenario, posture, hand_pos, hand_quat)
         hand_pos, hand_quat = placed.pos, placed.quat
     if perturbation is not None and not perturbation.is_identity:
         hand_pos, hand_quat = perturbation.wrist_pose(hand_pos, hand_quat)

@@ -41,6 +41,7 @@ from glovesim.sim.phases import CONTROL_DT
 __all__ = [
     "PLACEMENTS",
     "SOURCE_KINDS",
+    "SOURCE_POSTURES",
     "TIMESTEP_RANGE_S",
     "EstimatorSection",
     "GripSection",
@@ -58,6 +59,8 @@ __all__ = [
 ]
 
 SOURCE_KINDS: tuple[str, ...] = ("reference", "synthetic", "recording")
+# How a synthetic subject's grasp meets the scenario's object (SourceSection.posture).
+SOURCE_POSTURES: tuple[str, ...] = ("object", "free")
 _SUPPORTS: tuple[str, ...] = ("table", "held")
 # How the wrist pose is found: solved per hand and grasp posture (glovesim.sim.placement), or
 # the [hand].offset as given (scaled with the hand).
@@ -103,7 +106,11 @@ class SourceSection:
     same subject's DG5 values through the estimator) or "recording" (a CSV with sensor columns).
     subject: "average" or "sNN" (subject NN of glovesim.subjects.make_subjects(NN, seed)).
     seed: seeds the subject's population, the trial and the glove. pattern: the grasp performed
-    (default: the scenario's grasp). file / trial: the recording and which of its trials."""
+    (default: the scenario's grasp). file / trial: the recording and which of its trials.
+    posture: a synthetic subject's grasp of this scenario's object: "object" (default) fits the
+    grasp's digits to the object (glovesim.sim.placement.FITTED_DIGITS: their pads end on it,
+    as a person's do), "free" keeps the subject's object-free grasp posture (the synthetic
+    cohorts' postures; glovesim before 0.3)."""
 
     kind: str
     subject: str = "average"
@@ -112,6 +119,7 @@ class SourceSection:
     pattern: str | None = None
     file: Path | None = None
     trial: str | None = None
+    posture: str = "object"
 
 
 @dataclass(frozen=True)
@@ -379,6 +387,7 @@ def _source(sec: _Section, base: Path | None, allow_outside: bool) -> SourceSect
         pattern=pattern,
         file=file_path,
         trial=trial,
+        posture=sec.string("posture", "object", choices=SOURCE_POSTURES),
     )
     sec.finish()
     return result
