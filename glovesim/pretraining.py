@@ -49,6 +49,12 @@ from glovesim.estimators.prior import (
     population_normalised,
     quadratic_features,
 )
+from glovesim.estimators.task_correction import (
+    TaskValidation,
+    choose_task_settings,
+    personal_normalised,
+    trial_turns,
+)
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.limits import MAX_SUBJECTS, check_samples, check_seed
 
@@ -158,6 +164,10 @@ class _Normalised:
     angles: np.ndarray  # (N, J) normalised
     cubic: np.ndarray  # (N, J) the person's own cubics, normalised
     held_out_rows: np.ndarray  # rows outside the calibration patterns (all rows if none)
+    calibration_rows: np.ndarray  # (N,) bool: rows of the calibration patterns
+    pattern: np.ndarray  # (N,) the rows' patterns
+    turn: np.ndarray  # (N,) trial_turns: which trial of its pattern a row is (-1: none)
+    angle_scale: np.ndarray  # (J,) degrees per normalised unit of each angle
 
 
 # --- the fit ----------------------------------------------------------------------------------
@@ -242,6 +252,10 @@ def _normalise_pool(
                 angles=personal.normalise_angles(angles),
                 cubic=personal.normalise_angles(cubic),
                 held_out_rows=others if len(others) else np.arange(len(recording)),
+                calibration_rows=calib_rows,
+                pattern=recording.pattern,
+                turn=trial_turns(recording, patterns),
+                angle_scale=personal.angle_sd,
             )
         )
     return out
@@ -374,21 +388,37 @@ def _fit_models(
     )
 
 
-def _choose_blend(
-    data: Sequence[_Normalised], context: _FitContext
-) -> tuple[float, float, dict[str, float]]:
-    """The blend and personal weight with the least error on the prior's joints of people left
-    out of the pool (mean absolute error in normalised units, over a grid)."""
+@dataclass(frozen=True)
+class _LeftOut:
+    """What leaving people out of the pool chose: the blend and personal weight, the task
+    settings, and every candidate's score."""
+
+    blend: float
+    personal_weight: float
+    blend_scores: dict[str, float]
+    task: tuple[float, float] | None
+    task_scores: dict[str, float]
+
+
+def _leave_people_out(data: Sequence[_Normalised], context: _FitContext) -> _LeftOut:
+    """Each group of people left out in turn, the prior fitted on the rest: the blend and
+    personal weight with the least error on the prior's joints of the people left out (mean
+    absolute error in normalised units, over a grid; fixed ones if the options fix them), then
+    with those the task settings (glovesim.estimators.task_correction.choose_task_settings)."""
     joints, options = context.joints, context.options
     free = np.array([not is_sensed(j) for j in joints])
     groups = np.array_split(np.arange(len(data)), min(options.folds, len(data)))
     grid = [(b, p) for b in _BLEND_GRID for p in _PERSONAL_GRID]
     errors = dict.fromkeys(grid, 0.0)
     count = 0
+    folds: list[tuple[PopulationPrior, list[int]]] = []
     for group in groups:
         held_out = set(group.tolist())
         train = [d for i, d in enumerate(data) if i not in held_out]
         fold_prior = _fit_models(train, context, 0.0, 0.0)
+        folds.append((fold_prior, group.tolist()))
+        if options.blend is not None:
+            continue
         ridge_only = replace(fold_prior, blend=1.0)
         for i in group:
             held = data[i]
@@ -401,9 +431,37 @@ def _choose_blend(
                 estimate = (1 - p) * (b * ridge + (1 - b) * mixture) + p * cubic
                 errors[(b, p)] += float(np.abs(estimate - truth).sum())
             count += truth.size
-    best = min(grid, key=lambda key: errors[key])
-    scores = {f"blend {b}, personal {p}": e / count for (b, p), e in errors.items()}
-    return best[0], best[1], scores
+    if options.blend is not None:
+        blend, personal_weight, scores = options.blend, options.personal_weight or 0.0, {}
+    else:
+        blend, personal_weight = min(grid, key=lambda key: errors[key])
+        scores = {f"blend {b}, personal {p}": e / count for (b, p), e in errors.items()}
+    people = []
+    for fold_prior, group in folds:
+        chosen = replace(fold_prior, blend=blend, personal_weight=personal_weight)
+        for i in group:
+            held = data[i]
+            if not np.any(held.turn >= 0):
+                continue
+            residual = held.angles - personal_normalised(chosen, held.z, held.cubic)
+            people.append(
+                TaskValidation(
+                    held.z,
+                    residual,
+                    held.calibration_rows,
+                    held.pattern,
+                    held.turn,
+                    held.angle_scale,
+                )
+            )
+    task = choose_task_settings(people)
+    return _LeftOut(
+        blend,
+        personal_weight,
+        scores,
+        None if task is None else task[:2],
+        {} if task is None else task[2],
+    )
 
 
 def pretrain(
@@ -456,13 +514,18 @@ def _pretrain(
     crosstalk = _crosstalk(pool, joints, patterns)
     data = _normalise_pool(pool, joints, patterns, crosstalk)
     context = _FitContext(joints, patterns, crosstalk, options, seed)
-    if options.blend is not None:
-        blend, personal_weight, scores = options.blend, options.personal_weight or 0.0, {}
-    elif len(data) >= 3:
-        blend, personal_weight, scores = _choose_blend(data, context)
+    if len(data) >= 3:
+        left_out = _leave_people_out(data, context)
     else:
-        blend, personal_weight, scores = 0.5, 0.0, {}
-    prior = _fit_models(data, context, blend, personal_weight)
+        fixed = options.blend is not None
+        blend = options.blend if fixed else 0.5
+        left_out = _LeftOut(blend, (options.personal_weight or 0.0) if fixed else 0.0, {}, None, {})
+    prior = _fit_models(data, context, left_out.blend, left_out.personal_weight)
+    if left_out.task is not None:
+        weight, ridge = left_out.task
+        prior = replace(
+            prior, options={**prior.options, "task_weight": weight, "task_ridge": ridge}
+        )
     prior.pool.update(
         {
             "subjects": len(pool),
@@ -470,7 +533,8 @@ def _pretrain(
             "samples": int(sum(len(d.z) for d in data)),
             "seed": seed,
             "options": options.to_dict(),
-            "blend_scores": scores,
+            "blend_scores": left_out.blend_scores,
+            "task_scores": left_out.task_scores,
         }
     )
     return prior
@@ -583,6 +647,12 @@ class PretrainSummary:
                 + ", ".join(
                     f"{b}: {e:.3f}" for b, e in sorted(scores.items(), key=lambda x: x[1])[:3]
                 )
+            )
+        if pool.get("task_scores"):
+            options = self.prior.options
+            lines.append(
+                f"task trials (chosen leaving people out): weight {options['task_weight']:g}, "
+                f"ridge {options['task_ridge']:g}"
             )
         lines.append(f"wrote {self.output}")
         return lines

@@ -29,8 +29,9 @@ it from the same three patterns the paper uses, in well under a second. The piec
   z, so it grows when the sensors say little) for the prior's joints, the residual of the
   person's cubic for the sensed ones; `Estimate.sd`, the sd_<joint> columns of an estimate.
 - Task trials (`calibrate --task-trials`): a few trials of the person's own target task fit an
-  affine correction in z of the prior's joints (weighted `task_weight` per sample against the
-  calibration samples, shrunk toward no correction by `task_ridge`).
+  affine correction in z of every joint's estimate (weighted `task_weight` per sample against
+  the calibration samples, shrunk toward no correction by `task_ridge`; both chosen when
+  pretraining by leaving pool people out: glovesim.estimators.task_correction).
 
 Speed: everything but the softmax over components is linear in 36 features of the sensors (the
 21 degree-2 features of z, u, u^2, u^3 of each clamped sensor), so a batch is one matrix product
@@ -66,8 +67,8 @@ from glovesim.estimators.prior import (
     is_sensed,
     personal_cubics,
     personalise,
-    population_normalised,
 )
+from glovesim.estimators.task_correction import fit_task_correction, personal_normalised
 from glovesim.joints import FINGERS, JOINT_NAMES
 
 __all__ = ["PopulationEstimator"]
@@ -146,9 +147,9 @@ class PopulationEstimator(Estimator):
             task_sensors = np.zeros((0, _N))
             task_angles = np.zeros((0, len(joints)))
         # The person's own cubics over the calibrated range: all of the sensed joints, a share
-        # (the prior's personal_weight) of the others. Fitted on the calibration set only: on
-        # the West recordings, refitting them on a single task trial made one subject worse
-        # (docs/estimator.md); the task trials correct the prior's joints instead.
+        # (the prior's personal_weight) of the others. Fitted on the calibration set only; the
+        # task trials correct every joint's estimate through one shrunk affine correction
+        # (glovesim.estimators.task_correction), not by refitting the cubics on one trial.
         cubic_range = SensorRange.of(sensors, settings.clamp_margin)
         cubics = personal_cubics(sensors, angles, joints, cubic_range)
         fitted = evaluate_cubics(sensors, cubics, joints, cubic_range)
@@ -189,8 +190,8 @@ class PopulationEstimator(Estimator):
         scale, offset = personal.angle_sd, personal.angle_mean
         weights = np.zeros((k + k * f + f + j, _N_FEATURES))
         posterior_var = np.empty((k, f))
-        # The task correction (affine in z, zero on sensed joints) is added to every source of
-        # a joint: the ratios and the shares sum to one, so the blends carry it through.
+        # The task correction (affine in z) is added to every source of a joint: the ratios
+        # and the shares sum to one, so the blends carry it through.
         correction = scale[:, None] * self.correction.T  # (J, 6)
         for c in range(k):
             p = prior.covariances[c]
@@ -490,25 +491,14 @@ def _task_correction(
     cubics: np.ndarray,
     cubic_range: SensorRange,
 ) -> np.ndarray:
-    """(6, J): an affine correction in [1, z] of the normalised estimate of the prior's joints
-    (zero for the sensed ones), fitted on the calibration and (weighted) task samples,
-    ridge-shrunk toward no correction."""
-    options = prior.options
+    """(6, J): the affine correction in [1, z] of the normalised personal estimate of every
+    joint (glovesim.estimators.task_correction), with the prior's task settings."""
     joints = prior.joint_names
     all_sensors = np.vstack([sensors, task_sensors])
     z = personal.features(all_sensors)
     target = personal.normalise_angles(np.vstack([angles, task_angles]))
     cubic = personal.normalise_angles(evaluate_cubics(all_sensors, cubics, joints, cubic_range))
-    weight_cubic = prior.personal_weight
-    predicted = (1 - weight_cubic) * population_normalised(prior, z) + weight_cubic * cubic
-    weight = np.concatenate(
-        [np.ones(len(sensors)), np.full(len(task_sensors), options["task_weight"])]
-    )
-    design = np.column_stack([np.ones(len(z)), z])
-    gram = (design * weight[:, None]).T @ design
-    penalty = options["task_ridge"] * weight.sum() * np.eye(1 + _N)
-    correction = np.linalg.solve(
-        gram + penalty, (design * weight[:, None]).T @ (target - predicted)
-    )
-    correction[:, [is_sensed(j) for j in joints]] = 0.0
-    return correction
+    residual = target - personal_normalised(prior, z, cubic)
+    task = np.arange(len(z)) >= len(sensors)
+    options = prior.options
+    return fit_task_correction(z, residual, task, options["task_weight"], options["task_ridge"])
