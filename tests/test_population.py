@@ -174,12 +174,48 @@ def test_task_trials_help_on_their_task(prior, calibration, user) -> None:
     assert tasked.task_samples == len(task)
     assert np.any(tasked.correction != 0)
     assert _error(tasked, rest, 0.1) < _error(plain, rest, 0.1)
-    # The sensed joints keep the calibration's cubics.
-    sensed = [j for j, name in enumerate(JOINT_NAMES) if is_sensed(name)]
-    np.testing.assert_array_equal(
-        tasked.estimate(rest.sensors).angles[:, sensed],
-        plain.estimate(rest.sensors).angles[:, sensed],
+    # The task trials pull the joints without a sensor (MCPs, thumb CMC, abductions) toward
+    # the task's posture on the power trials they did not see.
+    unobserved = [j for j, name in enumerate(JOINT_NAMES) if not is_sensed(name)]
+    truth = rest.angle_matrix(JOINT_NAMES)[:, unobserved]
+    before = plain.estimate(rest.sensors).angles[:, unobserved]
+    after = tasked.estimate(rest.sensors).angles[:, unobserved]
+    assert np.abs(after - truth).mean() < np.abs(before - truth).mean()
+    assert (
+        np.abs(after.mean(0) - truth.mean(0)).mean() < np.abs(before.mean(0) - truth.mean(0)).mean()
     )
+
+
+def test_task_correction_reaches_the_sensed_joints_and_round_trips(
+    prior, calibration, user, tmp_path: Path
+) -> None:
+    # Every joint is corrected (the sensed ones too, shrunk like the rest), and the correction
+    # survives the calibration file: the batch and the frame path agree after a round trip.
+    power = user.select(user.pattern == "power")
+    task = power.select(power.trials()[0].rows)
+    tasked = fit_estimator(calibration, "population", prior=prior, task_trials=task)
+    sensed = [j for j, name in enumerate(JOINT_NAMES) if is_sensed(name)]
+    assert np.any(tasked.correction[:, sensed] != 0)
+    path = tmp_path / "tasked.json"
+    save_calibration(tasked, path)
+    loaded = load_calibration(path)
+    np.testing.assert_array_equal(loaded.correction, tasked.correction)
+    frame = power.sensors[len(power) // 2]
+    np.testing.assert_allclose(
+        loaded.estimate_frame(frame).angles, tasked.estimate(frame[None]).angles[0], atol=1e-9
+    )
+
+
+def test_task_settings_come_from_the_prior(prior, calibration, user) -> None:
+    # The weight and ridge are the prior's (chosen when pretraining); a stiffer ridge shrinks
+    # the correction toward none.
+    power = user.select(user.pattern == "power")
+    task = power.select(power.trials()[0].rows)
+    options = prior.options
+    stiff = replace(prior, options={**options, "task_ridge": 100 * options["task_ridge"]})
+    loose = fit_estimator(calibration, "population", prior=prior, task_trials=task)
+    shrunk = fit_estimator(calibration, "population", prior=stiff, task_trials=task)
+    assert 0 < np.abs(shrunk.correction).sum() < 0.2 * np.abs(loose.correction).sum()
 
 
 def test_estimate_file_writes_sd_columns(estimator, test_set, tmp_path: Path) -> None:

@@ -12,6 +12,7 @@ from glovesim.cli import main
 from glovesim.data import read_recording, write_recording
 from glovesim.errors import DataFormatError
 from glovesim.estimators import PopulationPrior
+from glovesim.estimators.task_correction import TASK_RIDGE_GRID, TASK_WEIGHT_GRID
 from glovesim.pretraining import (
     SHIPPED_PRIOR,
     SHIPPED_PRIOR_COMMAND,
@@ -60,6 +61,12 @@ def test_prior_fields_and_provenance(prior) -> None:
     assert 0.0 <= prior.blend <= 1.0 and 0.0 <= prior.personal_weight <= 1.0
     # The blend was chosen by leaving people out: every grid point was scored.
     assert len(prior.pool["blend_scores"]) == 20
+    # So were the task-trial settings, each left-out person's trials of power and lateral
+    # taking turns as the task trial; the chosen pair is the best scored one.
+    task_scores = prior.pool["task_scores"]
+    assert len(task_scores) == len(TASK_WEIGHT_GRID) * len(TASK_RIDGE_GRID)
+    weight, ridge = prior.options["task_weight"], prior.options["task_ridge"]
+    assert task_scores[f"weight {weight:g}, ridge {ridge:g}"] == min(task_scores.values())
 
 
 def test_pretraining_is_deterministic(pool, prior) -> None:
@@ -189,10 +196,13 @@ def test_shipped_prior_is_what_its_command_makes(tmp_path: Path) -> None:
     pretrain_args[-1] = str(out)
     assert main(pretrain_args) == 0
     made, shipped = load_prior(out), shipped_prior()
-    made_scores, shipped_scores = made.pool.pop("blend_scores"), dict(shipped.pool)
-    shipped_scores = shipped_scores.pop("blend_scores")
-    assert made.pool == {k: v for k, v in shipped.pool.items() if k != "blend_scores"}
-    assert made_scores == pytest.approx(shipped_scores, rel=1e-9)
+    scored = ("blend_scores", "task_scores")
+    assert {k: v for k, v in made.pool.items() if k not in scored} == {
+        k: v for k, v in shipped.pool.items() if k not in scored
+    }
+    for key in scored:
+        assert made.pool[key] == pytest.approx(shipped.pool[key], rel=1e-9)
+    assert made.options == shipped.options
     assert made.blend == shipped.blend and made.personal_weight == shipped.personal_weight
     for key in ("crosstalk", "ridge", "weights", "means", "covariances", "measurement", "noise"):
         np.testing.assert_allclose(getattr(made, key), getattr(shipped, key), rtol=1e-6, atol=1e-9)
