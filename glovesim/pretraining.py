@@ -12,8 +12,11 @@ of every pattern, goes into the pool. On the pooled, normalised samples `pretrai
 - a Gaussian mixture of postures (EM from a k-means++ start, seeded);
 - the blend between the regression and the conditioned mixture, chosen by leaving pool people
   out (at most `folds` groups), scored on the held-out person's joints the prior estimates,
-  on their samples outside the calibration patterns where they have any. Nothing is tuned on
-  anyone outside the pool.
+  on their samples outside the calibration patterns where they have any;
+- with the same people left out, the task-trial weight and ridge (calibrate --task-trials):
+  each of their trials outside the calibration patterns taking its turn as the task trial,
+  scored on their other trials of those patterns (glovesim.estimators.task_correction).
+Nothing is tuned on anyone outside the pool.
 
 The file (`save_prior`, `load_prior`): JSON, {"format": "glovesim-prior", "version": 1, ...},
 floats written with repr (exact), validated field by field on load, never unpickled. The

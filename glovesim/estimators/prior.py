@@ -64,9 +64,11 @@ PERSONAL_OPTIONS: dict[str, float] = {
     "feature_limit": 4.0,
     # ridge on the linearisation's cubic coefficients, relative to the data scale
     "linearisation_ridge": 1e-6,
-    # task trials: ridge of the affine correction of the prior's joints, per unit of weight
+    # task trials: ridge of the affine correction of every joint, per unit of weight, and the
+    # weight of a task sample against a calibration sample. Pretraining replaces both by the
+    # pair that served the people it left out (glovesim.estimators.task_correction); these
+    # are what a pool it cannot choose on (two people, no task patterns) keeps.
     "task_ridge": 0.3,
-    # task trials: weight of a task sample relative to a calibration sample
     "task_weight": 100.0,
 }
 
