@@ -101,8 +101,8 @@ class PretrainOptions:
     sample. measurement_ridge: the measurement model's. mixture_regularisation: added to each
     component's covariance (normalised units). mixture_samples: pooled samples the EM sees (a
     seeded subset). iterations: EM iterations. folds: most groups of people left out to choose
-    the blend. blend, personal_weight: fixed values instead (None: chosen by leaving people
-    out; a fixed blend without a personal weight means 0)."""
+    the blend and the task-trial settings. blend, personal_weight: fixed values instead
+    (None: chosen by leaving people out; a fixed blend without a personal weight means 0)."""
 
     components: int = 4
     ridge: float = 1e-2
