@@ -45,6 +45,8 @@ def test_defaults_fill_optional_sections() -> None:
     scenario = parse_scenario(payload, "x.toml")
     assert scenario.physics.timestep_s is None  # the model's own step
     assert scenario.hand.approach == (0.0, 0.0, 0.0)
+    # A synthetic subject's grasp is fitted to the object unless the scenario says "free".
+    assert scenario.source.posture == "object"
 
 
 def test_shipped_scenarios_step_at_5_ms_and_the_book_is_reached_for() -> None:
@@ -85,6 +87,7 @@ _DELETE = object()
         (("source", "seed"), 1.5, r"\[source\]\.seed: expected an integer"),
         (("source", "subject"), "bob", r"\[source\]\.subject: 'bob' is neither"),
         (("source", "file"), "x.csv", r"\[source\]\.file: only a 'recording' source"),
+        (("source", "posture"), "limp", r"\[source\]\.posture: 'limp' is not one of"),
         (("phases", "lift_s"), 0, r"\[phases\]\.lift_s: must be positive"),
         (("phases", "hold_s"), -1, r"\[phases\]\.hold_s: must be at least 0"),
         (("squeeze", "index"), "a lot", r"\[squeeze\]\.index: expected a number"),

@@ -63,6 +63,28 @@ def test_motion_opens_closes_and_holds() -> None:
     assert all(np.ptp(v[start]) < 1e-6 for v in angles.values())
 
 
+def test_a_fitted_motion_closes_to_the_fitted_posture_with_the_same_draws() -> None:
+    subject = make_subjects(1, seed=0)[0]
+    seen: list[np.ndarray] = []
+
+    def fit(final: np.ndarray) -> np.ndarray:
+        seen.append(final.copy())
+        fitted = final.copy()
+        fitted[JOINT_NAMES.index("index_mcp")] -= 7.0
+        return fitted
+
+    t, free = subject.motion("precision", np.random.default_rng(3))
+    t_fit, fitted = subject.motion("precision", np.random.default_rng(3), fit=fit)
+    assert np.array_equal(t, t_fit)  # same timing: the fit draws nothing
+    # The close runs to the fitted posture; the subject's own final posture was what it got.
+    assert fitted["index_mcp"][-1] == pytest.approx(free["index_mcp"][-1] - 7.0)
+    assert seen[0][JOINT_NAMES.index("index_mcp")] == pytest.approx(free["index_mcp"][-1])
+    for name in JOINT_NAMES:
+        if name != "index_mcp":
+            assert np.allclose(fitted[name], free[name]), name
+        assert fitted[name][0] == pytest.approx(free[name][0])  # the same open start
+
+
 def test_fingers_have_their_own_timing() -> None:
     subject = make_subjects(1, seed=5)[0]
     t, angles = subject.motion("power", np.random.default_rng(2))

@@ -296,13 +296,19 @@ class _PostureFit:
         return x
 
     def posture(self, delta: np.ndarray) -> np.ndarray:
+        """The posture at `delta` (degrees per unknown): the fitted joints moved, within the
+        model's joint ranges; every other joint exactly as given."""
         out = self.base.copy()
         for row, change in zip(self.rows, delta, strict=True):
+            moved = [row]
             out[row] += change
             if row in self.dip_of:
                 dip, ratio = self.dip_of[row]
                 out[dip] = self.base[dip] + ratio * change
-        return np.clip(out, self._low_deg, self._high_deg)
+                moved.append(dip)
+            for k in moved:
+                out[k] = min(max(out[k], self._low_deg[k]), self._high_deg[k])
+        return out
 
 
 def _rotation(vector: np.ndarray) -> np.ndarray:
