@@ -34,7 +34,7 @@ import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
-from glovesim.sim.grip import GripController, press_directions
+from glovesim.sim.grip import GripController, opposition_slides, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -265,6 +265,7 @@ class Episode:
                 fingers=scenario.grip.fingers,
             )
         self._press: dict[str, np.ndarray] = {}
+        self._slides: dict[str, np.ndarray] | None = None
         self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         self.reset()
 
@@ -438,16 +439,28 @@ class Episode:
         off."""
         if self.grip is None:
             return
+        # While the giver still holds the object (the squeeze), opposed pads slide into
+        # opposition (glovesim.sim.grip.opposition_slides); after it, they only press.
+        regrasp = self.grip.regrasps and phase.name == "squeeze"
         if not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0:
             self._press = press_directions(
                 self.model, self.data, self.grip.fingers, self._object_geom_ids, self._joint_dofs
             )
+            self._slides = (
+                opposition_slides(
+                    self.model, self.data, self.grip.shares, self._object_geom_ids,
+                    self._joint_dofs,
+                )
+                if regrasp
+                else None
+            )  # fmt: skip
         self.grip.update(
             self._snapshot.force,
             self._press,
             self.tick_s,
             squeezing=phase.squeeze is not None,
             self_force=self._snapshot.self_force,
+            slides=self._slides if regrasp else None,
         )
 
     def release_support(self) -> None:

@@ -26,6 +26,18 @@ slide a thumb across a ball instead of onto it):
 Before the glove has finished closing the hand only the backing off acts (the force limit);
 the squeeze starts with the squeeze phase.
 
+Re-grasp (REGRASP_GRASPS: the pinches of a ball). Pads that meet a ball off its diameter, both
+above its equator say (a wrist tracker a few mm or degrees off, an estimate a few degrees
+off), press it out of the pinch as soon as the giver lets go: their normals do not oppose,
+and beyond the friction cone nothing holds it. People adjust the digits on an object before
+they take its load. So during the squeeze, while the giver still holds the object, a touching
+pad also slides over it toward opposition (`opposition_slides`: its contact normal turned
+toward the opposite side's), at `slide_rate_deg_s` per unit of misalignment; it stops at the
+release (sliding under load dropped 37 of 40 perturbed balls). Measured on reference runs
+with a perturbed wrist (`evaluate --perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,friction=0.5:1`,
+20 subjects x seeds 1,2): precision 8 -> 24 of 40, tripod 8 -> 21 (slide rates 40, 80, 160:
+19/18, 22/21, 24/21); unperturbed, both stay 40 of 40.
+
 Target forces: the sum of the grasp's normal forces is `safety_margin` x (weight / friction),
 the force at which the friction of all contacts just carries the weight (the slip limit of
 Johansson and Westling summed over digits), split over the working fingers: in the opposition
@@ -55,8 +67,10 @@ from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joint
 __all__ = [
     "GRIP_FINGERS",
     "GRIP_MODES",
+    "REGRASP_GRASPS",
     "GripController",
     "GripSettings",
+    "opposition_slides",
     "press_directions",
 ]
 
@@ -78,6 +92,14 @@ GRIP_FINGERS: dict[str, tuple[str, ...]] = {
 }
 
 _OPPOSITION = frozenset({"precision", "lateral", "tripod", "extension"})
+# A pad whose normal is within this misalignment (the sine: about 6 degrees) of opposition
+# does not slide.
+SLIDE_DEADBAND = 0.1
+# The grasps whose pads slide into opposition while the object is still held: pinches of a
+# curved object, whose contact normals turn as a pad moves over it. On the flat faces of a
+# key or a book a pad's normal is the face's wherever it slides, and sliding only moved the
+# pinch off its balance (lateral 35 and extension 38 of 40 with it, 37 and 40 without).
+REGRASP_GRASPS: frozenset[str] = frozenset({"precision", "tripod"})
 
 
 @dataclass(frozen=True)
@@ -85,7 +107,9 @@ class GripSettings:
     """safety_margin: grasp normal force over the slip limit (weight / friction).
     min_finger_n: least target force of a working finger, N. max_offset_deg: bound of each
     joint's offset from the glove's target, either way. gain: deg per (N s).
-    close_rate_deg_s: closing speed of a finger that does not touch yet. mode: GRIP_MODES."""
+    close_rate_deg_s: closing speed of a finger that does not touch yet. slide_rate_deg_s:
+    how fast a touching pad slides toward opposition (`opposition_slides`), per unit of
+    misalignment (the sine of the angle its normal is off). mode: GRIP_MODES."""
 
     mode: str = "force"
     safety_margin: float = 2.0
@@ -93,6 +117,7 @@ class GripSettings:
     max_offset_deg: float = 20.0
     gain: float = 10.0
     close_rate_deg_s: float = 40.0
+    slide_rate_deg_s: float = 160.0
 
 
 class GripController:
@@ -114,6 +139,12 @@ class GripController:
     ) -> None:
         self.settings = settings or GripSettings()
         self.fingers = tuple(fingers if fingers is not None else GRIP_FINGERS[grasp])
+        # A pinch of a curved object slides its pads into opposition while the object is
+        # still held (REGRASP_GRASPS, `opposition_slides`; the shares weigh the fingers'
+        # normals against the thumb's).
+        self.regrasps = (
+            grasp in REGRASP_GRASPS and "thumb" in self.fingers and len(self.fingers) > 1
+        )
         slip_limit = mass_kg * gravity / max(friction, 1e-3)
         self.total_target_n = self.settings.safety_margin * slip_limit
         shares = self._shares(grasp)
@@ -125,6 +156,7 @@ class GripController:
         least_share = min(shares[f] for f in self.fingers)
         self.total_target_n = max(self.total_target_n, self.settings.min_finger_n / least_share)
         self.target_n = {f: shares[f] * self.total_target_n for f in self.fingers}
+        self.shares = shares
         self.offset_deg = np.zeros(len(JOINT_NAMES))
         self._joints = {
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
@@ -148,6 +180,7 @@ class GripController:
         *,
         squeezing: bool,
         self_force: Mapping[str, float] | None = None,
+        slides: Mapping[str, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Advance the loop by `dt`; returns the joint-target offsets (degrees, JOINT_NAMES
         order) to add to the glove's targets.
@@ -157,7 +190,9 @@ class GripController:
         (`press_directions`). squeezing: the glove has closed the hand and the fingers may
         press past its posture; before, only backing off acts (a force limit). self_force: per
         finger, the force it presses on another part of the hand with; a finger pressing its
-        own hand counts that force as its own pressing."""
+        own hand counts that force as its own pressing. slides: per finger, the joint motion
+        that slides its pad toward opposition, scaled by how far off it is
+        (`opposition_slides`), added at slide_rate_deg_s to a touching finger's offsets."""
         s = self.settings
         for finger in self.fingers:
             # Pressing on another part of the hand counts as pressing: a thumb closed onto the
@@ -172,9 +207,14 @@ class GripController:
                 rate = s.gain * (self.target_n[finger] - measured)
                 if not squeezing:
                     rate = min(rate, 0.0)
+            rows = self._joints[finger]
+            if slides is not None and measured > 0.0 and finger in slides:
+                slide = s.slide_rate_deg_s * dt * np.asarray(slides[finger])[rows]
+                self.offset_deg[rows] = np.clip(
+                    self.offset_deg[rows] + slide, -s.max_offset_deg, s.max_offset_deg
+                )
             if rate == 0.0:
                 continue
-            rows = self._joints[finger]
             step = rate * dt * np.asarray(directions[finger])[rows]
             bound = s.max_offset_deg
             self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
@@ -221,4 +261,61 @@ def press_directions(
                 if largest > 1e-12:
                     direction[rows] = motion / largest
         out[finger] = direction
+    return out
+
+
+def opposition_slides(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    shares: Mapping[str, float],
+    object_geoms: np.ndarray,
+    joint_dofs: np.ndarray,
+    *,
+    touching_m: float = 0.001,
+) -> dict[str, np.ndarray]:
+    """Per finger of an opposition grasp (shares: the grip share of each, the thumb's among
+    them), the joint motion that slides its pad over the object toward opposition: toward
+    where its contact normal points against the opposite side's (the thumb's against the
+    share-weighted fingers', a finger's against the thumb's). Pads that meet a ball off its
+    diameter (both above the equator: a wrist a few mm off, an estimate a few degrees off)
+    squeeze it out of the pinch once the giver lets go; people re-grasp before they take the
+    load. J^T t, t the normal's wanted direction projected onto the contact's tangent plane
+    (its length the sine of the misalignment), scaled so its largest entry is |t|; zero for a
+    pad not touching (within touching_m) or with nothing touching opposite it."""
+    fromto = np.zeros(6)
+    jac = np.zeros((3, model.nv))
+    normals: dict[str, np.ndarray] = {}
+    for finger in shares:
+        pad = model.geom(f"{finger}_distal").id
+        best, point = np.inf, None
+        for g in object_geoms:
+            distance = mujoco.mj_geomDistance(model, data, pad, int(g), 0.01, fromto)
+            if distance < best:
+                best, point = distance, fromto[3:].copy()
+        if point is None or best > touching_m:
+            continue
+        outward = data.geom_xpos[pad] - point
+        length = float(np.linalg.norm(outward))
+        if length > 1e-9:
+            normals[finger] = outward / length
+    out = {finger: np.zeros(len(JOINT_NAMES)) for finger in shares}
+    fingers = [f for f in normals if f != "thumb"]
+    if "thumb" not in normals or not fingers:
+        return out
+    weight = sum(shares[f] for f in fingers)
+    opposite = {f: normals["thumb"] for f in fingers}
+    opposite["thumb"] = sum(shares[f] * normals[f] for f in fingers) / weight
+    for finger, normal in normals.items():
+        wanted = -opposite[finger]
+        tangent = wanted - float(wanted @ normal) * normal
+        size = float(np.linalg.norm(tangent))
+        if size < SLIDE_DEADBAND:
+            continue
+        pad = model.geom(f"{finger}_distal").id
+        mujoco.mj_jac(model, data, jac, None, data.geom_xpos[pad], int(model.geom_bodyid[pad]))
+        rows = [JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))]
+        motion = jac[:, joint_dofs[rows]].T @ (tangent / size)
+        largest = float(np.abs(motion).max())
+        if largest > 1e-12:
+            out[finger][rows] = size * motion / largest
     return out
