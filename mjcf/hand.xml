@@ -22,16 +22,29 @@
     grasp scenarios run at 5 ms ([physics] timestep_s); MuJoCo then raises every solref time
     constant below two steps (pads, objects, the wrist weld) to 0.01 s (docs/hand-model.md).
     Elliptic cones with impratio 100 (as LEAP's hand; Menagerie's others use 10): friction is
-    made 100 times stiffer than the normal direction, so a held object does not creep. Measured
-    on the can of scenarios/power.toml: 15 mm of creep in the 3 s of lift and hold at 10, 2 mm
-    at 100, with no cost in speed (noslip_iterations would do the same at twice the step
-    cost). multiccd is off: it only acts on pairs solved by the general convex collider, and
-    here those are the can's cylinder against capsules, the palm box and the table; the
-    boxes (book, key, cube, table) and spheres meet capsules and boxes through MuJoCo's
-    analytic colliders, which return their several contact points anyway. Measured while
-    holding the can: multiccd on costs 13-18 % of the steps/s and changes no scenario's
-    outcome (slip 3.1 vs 2.9 mm). Island discovery is switched off: hand and object form one
-    island anyway, and skipping the search measured 9 % more steps/s while holding the can.
+    made 100 times stiffer than the normal direction, so a held object does not creep.
+    Measured over `glovesim evaluate scenarios/ --subjects 20 --seeds 1,2` (5 ms): 139 of 200
+    grasps hold at 100, 135 at 30 (and 3.1 mm of penetration), 122 at 10 (the can's median
+    slip 4.5 mm against 1.6); 10 would need fewer Newton iterations a step (4.1 against 5.9),
+    so it is the honest grip that costs them (noslip_iterations would hold at twice the step
+    cost). Solver tolerance, line search and Jacobian stay MuJoCo's defaults: tolerance 1e-5
+    to 1e-7 gave more iterations a step, not fewer (the solver stops short and the next step
+    starts from a worse warm start), ls_iterations 10 flings the can, ls_tolerance 0.1,
+    dense or sparse Jacobians and the Euler integrator were within noise.
+    multiccd is off. It acts on the pairs solved by the general convex collider: here the
+    can's cylinder against the palm box, the capsules and the table (the boxes and spheres of
+    the other objects meet capsules and boxes through analytic colliders, which return several
+    contact points anyway). Without it a can lying along the palm's face (a line contact) gets
+    one contact point, which in some holds jumps between the two ends of the line every few
+    steps (the can rocks on the palm: 5-6 solver iterations a step instead of 1-3; s05's hold
+    in benchmarks/sim.py). On, it steadies those holds and the power grasp at the model's 2 ms
+    step (27 of 40 hold against 22), but at the scenarios' 5 ms step 63 of 120 against 67
+    (seeds 1-6), and the shipped power scenario (the average subject) then drops the can in
+    the disturbance test: it stays off until the power grasp is sturdier (docs/hand-model.md).
+    MuJoCo's older convex collider (nativeccd off) steadied those holds too but held 60 of 120
+    cans at 5 ms and 14 of 40 at 2 ms, with 2.45 mm of penetration: the native one stays.
+    Island discovery is switched off: hand and object form one island anyway, and skipping
+    the search measured 9 % more steps/s while holding the can.
   -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="100">
     <flag multiccd="disable" island="disable"/>
