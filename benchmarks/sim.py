@@ -9,14 +9,14 @@ real-time factor of a whole scenario with the estimator in the loop.
    the reference posture (glovesim/Grasp-v0 driven by its reference) and lifted at 2 ms, and
    then mj_step is timed with the targets held while the hand-object contacts persist; the
    figure is all the holds' steps over all their time (one hold is one state of a contact
-   problem whose cost depends on where the contacts lie: 1-3 solver iterations a step across
-   these holds). Baseline: the Shadow
-   Hand of the MuJoCo Menagerie (shadow_hand/scene_right.xml, Apache-2.0; --menagerie names a
-   checkout of github.com/google-deepmind/mujoco_menagerie, by default the one in the shared
-   folder of glovesim.paths.shared_dir) with its fingers closed on the scene's ellipsoid, timed
-   the same way in the same run. Both single-threaded, interleaved, best of --repeats. Printed:
-   steps/s each, contacts, Newton iterations a step, ratio ours / Shadow. Skipped with a
-   message without a Menagerie.
+   problem whose cost depends on where the contacts lie: 1-5 solver iterations a step across
+   these holds). Baseline: the Shadow Hand of the MuJoCo Menagerie
+   (shadow_hand/scene_right.xml, Apache-2.0; --menagerie names a checkout of
+   github.com/google-deepmind/mujoco_menagerie, by default the one in the shared folder of
+   glovesim.paths.shared_dir) with its fingers closed on the scene's ellipsoid, timed the same
+   way in the same run. Both single-threaded, interleaved, best of --repeats. Printed: steps/s
+   each, contacts, Newton iterations a step, ratio ours / Shadow. Skipped with a message
+   without a Menagerie.
 2. Real-time factor (simulated s / wall s; baseline: real time, 1.0) of the scenario with the
    paper's estimator: (a) `glovesim run`'s path (run_scenario: estimates the glove trial, then
    the phases), with and without the one-off setup (synthetic calibration, model build);
