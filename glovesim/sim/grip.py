@@ -26,6 +26,13 @@ slide a thumb across a ball instead of onto it):
 Before the glove has finished closing the hand only the backing off acts (the force limit);
 the squeeze starts with the squeeze phase.
 
+In a wrap (FLEXION_PRESS: the power grasp) the digits press along their flexion instead (every
+flexion joint of the digit equally, abduction unchanged): a finger wrapped round a can curls
+further round it, as a hand's wrap tightens. Pressing a hooked fingertip straight toward the
+can's nearest point pushed the can along the palm toward the wrist (the pads meet it on its
+far rim along the fingers, normals 30-40 degrees from the palm's plane): the can slid 10-20 mm
+in the hand during the lift, and a can still standing on the table was shoved over.
+
 Target forces: the sum of the grasp's normal forces is `safety_margin` x (weight / friction),
 the force at which the friction of all contacts just carries the weight (the slip limit of
 Johansson and Westling summed over digits), split over the working fingers: in the opposition
@@ -53,6 +60,7 @@ import numpy as np
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
 
 __all__ = [
+    "FLEXION_PRESS",
     "GRIP_FINGERS",
     "GRIP_MODES",
     "GripController",
@@ -78,6 +86,10 @@ GRIP_FINGERS: dict[str, tuple[str, ...]] = {
 }
 
 _OPPOSITION = frozenset({"precision", "lateral", "tripod", "extension"})
+
+# Grasps whose digits press along their own flexion (a wrap curls round the object) instead of
+# straight toward the object's nearest point (`press_directions`, for pads opposing each other).
+FLEXION_PRESS: frozenset[str] = frozenset({"power"})
 
 
 @dataclass(frozen=True)
@@ -126,6 +138,14 @@ class GripController:
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
             for f in self.fingers
         }
+        # A wrap's press directions: each digit's flexion joints, whatever the posture.
+        self._flexion: dict[str, np.ndarray] | None = None
+        if grasp in FLEXION_PRESS:
+            self._flexion = {}
+            for f in self.fingers:
+                direction = np.zeros(len(JOINT_NAMES))
+                direction[[JOINT_NAMES.index(j) for j in flexion_joints(f)]] = 1.0
+                self._flexion[f] = direction
 
     def _shares(self, grasp: str) -> dict[str, float]:
         fingers = [f for f in self.fingers if f != "thumb"]
@@ -150,11 +170,14 @@ class GripController:
 
         force: the measured normal force per finger, N. directions: per finger, the joint
         motion (20 entries, degrees per degree, largest 1) that moves its pad into the object
-        (`press_directions`). squeezing: the glove has closed the hand and the fingers may
+        (`press_directions`; a wrap of FLEXION_PRESS presses along flexion instead and ignores
+        them). squeezing: the glove has closed the hand and the fingers may
         press past its posture; before, only backing off acts (a force limit). self_force: per
         finger, the force it presses on another part of the hand with; a finger pressing its
         own hand counts that force as its own pressing."""
         s = self.settings
+        if self._flexion is not None:
+            directions = self._flexion
         for finger in self.fingers:
             # Pressing on another part of the hand counts as pressing: a thumb closed onto the
             # index (a posture that leaves no room for the key) opens until it presses with
