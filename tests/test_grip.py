@@ -51,3 +51,23 @@ def test_before_the_squeeze_only_backing_off_acts_and_offsets_are_bounded() -> N
     for _ in range(100):
         grip.update({"thumb": 0.0, "index": 0.0}, _directions(), 1.0, squeezing=True)
     assert np.abs(grip.offset_deg).max() == pytest.approx(GripSettings().max_offset_deg)
+
+
+def test_a_wrap_curls_each_digit_along_its_flexion_whatever_the_pad_direction() -> None:
+    from glovesim.joints import FINGERS, abduction_joint, flexion_joints
+    from glovesim.sim.grip import FLEXION_PRESS
+
+    assert "power" in FLEXION_PRESS and "tripod" not in FLEXION_PRESS
+    grip = GripController("power", mass_kg=0.27, friction=0.8)
+    # Directions that would push every joint back (a pad pressing toward the wrist) are not
+    # what a wrap presses along.
+    toward_wrist = {f: np.full(len(JOINT_NAMES), -1.0) for f in FINGERS}
+    grip.update(dict.fromkeys(FINGERS, 0.0), toward_wrist, 0.1, squeezing=True)
+    for finger in FINGERS:
+        flexion = [JOINT_NAMES.index(j) for j in flexion_joints(finger)]
+        assert grip.offset_deg[flexion] == pytest.approx([4.0, 4.0, 4.0])
+        assert grip.offset_deg[JOINT_NAMES.index(abduction_joint(finger))] == 0.0
+    # Pressing harder than its target, a wrapped finger uncurls along the same direction.
+    pressing = dict.fromkeys(FINGERS, 3.0 * grip.target_n["index"])
+    grip.update(pressing, toward_wrist, 0.1, squeezing=True)
+    assert grip.offset_deg[JOINT_NAMES.index("index_pip")] < 4.0
