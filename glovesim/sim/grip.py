@@ -38,6 +38,13 @@ with a perturbed wrist (`evaluate --perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,f
 20 subjects x seeds 1,2): precision 8 -> 24 of 40, tripod 8 -> 21 (slide rates 40, 80, 160:
 19/18, 22/21, 24/21); unperturbed, both stay 40 of 40.
 
+In a wrap (FLEXION_PRESS: the power grasp) the digits press along their flexion instead (every
+flexion joint of the digit equally, abduction unchanged): a finger wrapped round a can curls
+further round it, as a hand's wrap tightens. Pressing a hooked fingertip straight toward the
+can's nearest point pushed the can along the palm toward the wrist (the pads meet it on its
+far rim along the fingers, normals 30-40 degrees from the palm's plane): the can slid 10-20 mm
+in the hand during the lift, and a can still standing on the table was shoved over.
+
 Target forces: the sum of the grasp's normal forces is `safety_margin` x (weight / friction),
 the force at which the friction of all contacts just carries the weight (the slip limit of
 Johansson and Westling summed over digits), split over the working fingers: in the opposition
@@ -65,6 +72,7 @@ import numpy as np
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
 
 __all__ = [
+    "FLEXION_PRESS",
     "GRIP_FINGERS",
     "GRIP_MODES",
     "REGRASP_GRASPS",
@@ -100,6 +108,10 @@ SLIDE_DEADBAND = 0.1
 # key or a book a pad's normal is the face's wherever it slides, and sliding only moved the
 # pinch off its balance (lateral 35 and extension 38 of 40 with it, 37 and 40 without).
 REGRASP_GRASPS: frozenset[str] = frozenset({"precision", "tripod"})
+
+# Grasps whose digits press along their own flexion (a wrap curls round the object) instead of
+# straight toward the object's nearest point (`press_directions`, for pads opposing each other).
+FLEXION_PRESS: frozenset[str] = frozenset({"power"})
 
 
 @dataclass(frozen=True)
@@ -162,6 +174,14 @@ class GripController:
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
             for f in self.fingers
         }
+        # A wrap's press directions: each digit's flexion joints, whatever the posture.
+        self._flexion: dict[str, np.ndarray] | None = None
+        if grasp in FLEXION_PRESS:
+            self._flexion = {}
+            for f in self.fingers:
+                direction = np.zeros(len(JOINT_NAMES))
+                direction[[JOINT_NAMES.index(j) for j in flexion_joints(f)]] = 1.0
+                self._flexion[f] = direction
 
     def _shares(self, grasp: str) -> dict[str, float]:
         fingers = [f for f in self.fingers if f != "thumb"]
@@ -187,13 +207,16 @@ class GripController:
 
         force: the measured normal force per finger, N. directions: per finger, the joint
         motion (20 entries, degrees per degree, largest 1) that moves its pad into the object
-        (`press_directions`). squeezing: the glove has closed the hand and the fingers may
+        (`press_directions`; a wrap of FLEXION_PRESS presses along flexion instead and ignores
+        them). squeezing: the glove has closed the hand and the fingers may
         press past its posture; before, only backing off acts (a force limit). self_force: per
         finger, the force it presses on another part of the hand with; a finger pressing its
         own hand counts that force as its own pressing. slides: per finger, the joint motion
         that slides its pad toward opposition, scaled by how far off it is
         (`opposition_slides`), added at slide_rate_deg_s to a touching finger's offsets."""
         s = self.settings
+        if self._flexion is not None:
+            directions = self._flexion
         for finger in self.fingers:
             # Pressing on another part of the hand counts as pressing: a thumb closed onto the
             # index (a posture that leaves no room for the key) opens until it presses with
