@@ -442,10 +442,13 @@ class Episode:
         # While the giver still holds the object (the squeeze), opposed pads slide into
         # opposition (glovesim.sim.grip.opposition_slides); after it, they only press.
         regrasp = self.grip.regrasps and phase.name == "squeeze"
-        if not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0:
+        # (A wrap presses along its digits' flexion: it needs no press directions.)
+        due = not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0
+        if due and not self.grip.presses_along_flexion:
             self._press = press_directions(
                 self.model, self.data, self.grip.fingers, self._object_geom_ids, self._joint_dofs
             )
+        if due:
             self._slides = (
                 opposition_slides(
                     self.model, self.data, self.grip.shares, self._object_geom_ids,

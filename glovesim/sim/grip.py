@@ -183,6 +183,11 @@ class GripController:
                 direction[[JOINT_NAMES.index(j) for j in flexion_joints(f)]] = 1.0
                 self._flexion[f] = direction
 
+    @property
+    def presses_along_flexion(self) -> bool:
+        """A wrap (FLEXION_PRESS): `update` ignores the press directions it is given."""
+        return self._flexion is not None
+
     def _shares(self, grasp: str) -> dict[str, float]:
         fingers = [f for f in self.fingers if f != "thumb"]
         if grasp in _OPPOSITION and "thumb" in self.fingers and fingers:
