@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from glovesim.joints import JOINT_NAMES
+from glovesim.joints import FINGERS, JOINT_NAMES
 from glovesim.sim.grip import GripController, GripSettings
 
 
@@ -71,3 +71,22 @@ def test_a_wrap_curls_each_digit_along_its_flexion_whatever_the_pad_direction() 
     pressing = dict.fromkeys(FINGERS, 3.0 * grip.target_n["index"])
     grip.update(pressing, toward_wrist, 0.1, squeezing=True)
     assert grip.offset_deg[JOINT_NAMES.index("index_pip")] < 4.0
+
+
+def test_a_support_finger_closes_until_it_touches_and_then_stays() -> None:
+    grip = GripController("extension", mass_kg=0.35, friction=0.8)
+    assert grip.support == ("middle", "ring", "little")
+    middle = JOINT_NAMES.index("middle_pip")
+    directions = {f: np.full(len(JOINT_NAMES), 1.0) for f in FINGERS}
+    free = dict.fromkeys(FINGERS, 0.0)
+    grip.update(free, directions, 0.1, squeezing=True)
+    closed = grip.offset_deg[middle]
+    assert closed == pytest.approx(GripSettings().close_rate_deg_s * 0.1)
+    # Touching: it stays, however hard the object presses back (no force regulation).
+    for force in (0.2, 5.0, 50.0):
+        grip.update({**free, "middle": force}, directions, 0.1, squeezing=True)
+        assert grip.offset_deg[middle] == pytest.approx(closed)
+    # Before the squeeze it does not move at all.
+    before = GripController("extension", mass_kg=0.35, friction=0.8)
+    before.update(free, directions, 0.1, squeezing=False)
+    assert before.offset_deg[middle] == 0.0

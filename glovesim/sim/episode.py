@@ -446,7 +446,11 @@ class Episode:
         due = not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0
         if due and not self.grip.presses_along_flexion:
             self._press = press_directions(
-                self.model, self.data, self.grip.fingers, self._object_geom_ids, self._joint_dofs
+                self.model,
+                self.data,
+                (*self.grip.fingers, *self.grip.support),
+                self._object_geom_ids,
+                self._joint_dofs,
             )
         if due:
             self._slides = (

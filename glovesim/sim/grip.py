@@ -76,6 +76,7 @@ __all__ = [
     "GRIP_FINGERS",
     "GRIP_MODES",
     "REGRASP_GRASPS",
+    "SUPPORT_FINGERS",
     "GripController",
     "GripSettings",
     "opposition_slides",
@@ -100,6 +101,17 @@ GRIP_FINGERS: dict[str, tuple[str, ...]] = {
 }
 
 _OPPOSITION = frozenset({"precision", "lateral", "tripod", "extension"})
+
+# Fingers that support a grasp without regulating their force: during the squeeze each closes
+# until it touches the object and then stays where it touched (its servo then holds it there,
+# stiff), so an estimate or a wrist a little short of the object still puts it on the object.
+# Extension: middle, ring and little on the far cover (force-regulated, they yield one by one
+# to keep their force and the book turns; at the glove's posture, a posture a few degrees short
+# leaves them off the cover and the index alone cannot stop the thumb pushing the book out).
+# Reference extension runs 40/40 either way; with the wrist perturbed 20/40 against 14/40.
+SUPPORT_FINGERS: dict[str, tuple[str, ...]] = {
+    "extension": ("middle", "ring", "little"),
+}
 # A pad whose normal is within this misalignment (the sine: about 6 degrees) of opposition
 # does not slide.
 SLIDE_DEADBAND = 0.1
@@ -170,9 +182,10 @@ class GripController:
         self.target_n = {f: shares[f] * self.total_target_n for f in self.fingers}
         self.shares = shares
         self.offset_deg = np.zeros(len(JOINT_NAMES))
+        self.support = tuple(f for f in SUPPORT_FINGERS.get(grasp, ()) if f not in self.fingers)
         self._joints = {
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
-            for f in self.fingers
+            for f in (*self.fingers, *self.support)
         }
         # A wrap's press directions: each digit's flexion joints, whatever the posture.
         self._flexion: dict[str, np.ndarray] | None = None
@@ -244,6 +257,17 @@ class GripController:
             if rate == 0.0:
                 continue
             step = rate * dt * np.asarray(directions[finger])[rows]
+            bound = s.max_offset_deg
+            self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
+        for finger in self.support:
+            # Closes until it touches (the object, or another part of the hand), then stays.
+            touching = float(force.get(finger, 0.0))
+            if self_force is not None:
+                touching += float(self_force.get(finger, 0.0))
+            if not squeezing or touching > 0.0 or finger not in directions:
+                continue
+            rows = self._joints[finger]
+            step = s.close_rate_deg_s * dt * np.asarray(directions[finger])[rows]
             bound = s.max_offset_deg
             self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
         return self.offset_deg.copy()
