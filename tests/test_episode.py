@@ -24,13 +24,13 @@ from glovesim.sim.scenario import load_scenario
 # success, lift_m, slip_mm, max_penetration_mm, contacts at the end, physics steps. A change of
 # the physics re-pins them; a change of the engine alone must not.
 PINNED: dict[str, tuple[bool, float, float, float, int, int]] = {
-    "extension.toml": (True, 0.10013089741683001, 4.960991960023753, 0.6695909544749291, 5, 1692),
+    "extension.toml": (True, 0.10015893098501882, 4.39360185550118, 0.6760095549250157, 6, 1692),
     "lateral.toml": (True, 0.0999995468275714, 0.23805266930753283, 0.2966131265384284, 4, 1606),
     "power.toml": (True, 0.09700784349233194, 0.4009985434425997, 0.8324076408689173, 7, 1618),
     "precision.toml": (True, 0.0989490031251472, 0.7460953716308322, 0.40310746520723795, 2, 1614),
     "tripod.toml": (True, 0.09962958311096515, 1.6147186359090357, 0.4153447520929381, 3, 1574),
     "paper/extension.toml": (
-        False, -0.13673525776344175, 271.99391661697473, 0.5869073192608671, 0, 1692,
+        False, -0.14259094373104864, 268.71032832864216, 0.6699453880337656, 0, 1692,
     ),
     "paper/lateral.toml": (
         False, -0.15797761023779522, 289.29742639081365, 0.17257408259338525, 0, 1606,
