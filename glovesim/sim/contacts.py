@@ -43,6 +43,7 @@ DIGITS: tuple[str, ...] = (*FINGERS, "palm")
 # A contact on the index counts as its radial side when the contact normal makes less than
 # 60 degrees with the phalanx's radial (+y, toward the thumb) axis.
 _SIDE_COSINE = 0.5
+_INDEX = DIGITS.index("index")
 
 
 @dataclass(frozen=True)
@@ -184,19 +185,20 @@ class ContactReader:
         snapshot.force = {d: float(per_digit[k]) for k, d in enumerate(DIGITS)}
         # The contact normal points from geom1 to geom2: make it point into the object.
         normals = data.contact.frame[rows, :3] * np.where(first_hand[rows], 1.0, -1.0)[:, None]
-        for k, g in enumerate(hand):
-            digit = DIGITS[digits[k]]
-            snapshot.parts.add(digit)
-            if self.distal[g]:
-                snapshot.parts.add(f"{digit}_tip")
-                if digit == "thumb":
-                    snapshot.parts.add("thumb_pad")
-            if digit == "index" and "index_side" not in snapshot.parts:
-                # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
-                # frame has only its z axis defined (along the capsule).
-                radial = data.xmat[self.model.geom_bodyid[g]].reshape(3, 3)[:, 1]
-                if abs(float(radial @ normals[k])) >= _SIDE_COSINE:
-                    snapshot.parts.add("index_side")
+        # (Vectorised over the contacts: this runs every control tick.)
+        parts = snapshot.parts
+        parts.update(DIGITS[d] for d in np.unique(digits))
+        for d in np.unique(digits[self.distal[hand]]):
+            parts.add(f"{DIGITS[d]}_tip")
+        if "thumb_tip" in parts:
+            parts.add("thumb_pad")
+        for k in np.flatnonzero(digits == _INDEX):
+            # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
+            # frame has only its z axis defined (along the capsule).
+            radial = data.xmat[self.model.geom_bodyid[hand[k]]].reshape(3, 3)[:, 1]
+            if abs(float(radial @ normals[k])) >= _SIDE_COSINE:
+                parts.add("index_side")
+                break
         if geometry:
             snapshot.points = data.contact.pos[rows].copy()
             snapshot.normals = normals.copy()
