@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 from glovesim.joints import FINGERS, JOINT_NAMES
-from glovesim.sim.grip import GripController, GripSettings
+from glovesim.paths import SCENARIOS_DIR
+from glovesim.sim.contacts import outward_normal
+from glovesim.sim.episode import Episode
+from glovesim.sim.grip import GripController, GripSettings, opposition_slides
+from glovesim.sim.perturbation import Perturbation
+from glovesim.sim.runner import prepare_scenario
+from glovesim.sim.scenario import load_scenario
 
 
 def _directions(value: float = 1.0) -> dict[str, np.ndarray]:
@@ -90,3 +97,51 @@ def test_a_support_finger_closes_until_it_touches_and_then_stays() -> None:
     before = GripController("extension", mass_kg=0.35, friction=0.8)
     before.update(free, directions, 0.1, squeezing=False)
     assert before.offset_deg[middle] == 0.0
+
+
+def _pad_normals(model, data, object_geoms) -> dict[str, np.ndarray]:
+    fromto = np.zeros(6)
+    out = {}
+    for finger in ("thumb", "index"):
+        pad = model.geom(f"{finger}_distal").id
+        mujoco.mj_geomDistance(model, data, pad, int(object_geoms[0]), 0.05, fromto)
+        out[finger] = outward_normal(model, data, pad, fromto[3:])
+    return out
+
+
+def test_pads_off_a_balls_diameter_slide_toward_opposition() -> None:
+    # A precision pinch whose wrist is 6 degrees off: both pads touch the ball, not opposed.
+    scenario = load_scenario(SCENARIOS_DIR / "precision.toml")
+    turned = Perturbation(wrist_rotation_deg=(0.0, 6.0, 0.0))
+    episode = Episode(prepare_scenario(scenario, perturbation=turned), log_fps=None)
+
+    def both_touch() -> bool:
+        return all(episode._snapshot.force[f] > 0 for f in ("thumb", "index"))
+
+    while episode.phase != "squeeze" or not both_touch():
+        episode.tick()
+        assert episode.phase in ("settle", "close", "squeeze")
+    model, data = episode.model, episode.data
+    objects = episode._object_geom_ids
+    normals = _pad_normals(model, data, objects)
+    before = float(normals["thumb"] @ normals["index"])  # -1: opposed
+    assert before > -0.97
+    shares = episode.grip.shares
+    slides = opposition_slides(model, data, shares, objects, episode._joint_dofs)
+    assert all(np.abs(slides[f]).max() > 0 for f in ("thumb", "index"))
+    # A small move of the joints along the slides turns the pads' normals toward opposition.
+    qpos = data.qpos.copy()
+    data.qpos[episode.joint_qpos] += np.radians(2.0 * (slides["thumb"] + slides["index"]))
+    mujoco.mj_kinematics(model, data)
+    after = _pad_normals(model, data, objects)
+    assert float(after["thumb"] @ after["index"]) < before
+    data.qpos[:] = qpos
+    # Opposed pads (the unperturbed, fitted pinch) do not slide.
+    episode = Episode(prepare_scenario(scenario), log_fps=None)
+    while episode.phase != "squeeze":
+        episode.tick()
+    slides = opposition_slides(
+        episode.model, episode.data, episode.grip.shares, episode._object_geom_ids,
+        episode._joint_dofs,
+    )  # fmt: skip
+    assert all(not np.any(v) for v in slides.values())

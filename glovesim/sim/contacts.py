@@ -35,6 +35,7 @@ __all__ = [
     "GraspRequirement",
     "ferrari_canny",
     "missing_contacts",
+    "outward_normal",
 ]
 
 # The five digits and the palm: what a contact on the hand is attributed to.
@@ -203,6 +204,24 @@ class ContactReader:
             snapshot.points = data.contact.pos[rows].copy()
             snapshot.normals = normals.copy()
         return snapshot
+
+
+def outward_normal(
+    model: mujoco.MjModel, data: mujoco.MjData, geom: int, point: np.ndarray
+) -> np.ndarray:
+    """The normal of a hand geom's contact with the object at the object's surface `point`,
+    pointing out of the object (toward the geom): from `point` to the geom's centre, or for a
+    capsule (a phalanx) to the nearest point of its axis; zero when they coincide. Unlike the
+    line to a capsule's centre, it is the contact's normal wherever along the phalanx it is."""
+    centre = data.geom_xpos[geom]
+    if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        axis = data.geom_xmat[geom].reshape(3, 3)[:, 2]
+        half = float(model.geom_size[geom][1])
+        along = float(np.clip(axis @ (point - centre), -half, half))
+        centre = centre + along * axis
+    direction = centre - point
+    length = float(np.linalg.norm(direction))
+    return direction / length if length > 1e-9 else np.zeros(3)
 
 
 def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -35,8 +35,9 @@ pad also slides over it toward opposition (`opposition_slides`: its contact norm
 toward the opposite side's), at `slide_rate_deg_s` per unit of misalignment; it stops at the
 release (sliding under load dropped 37 of 40 perturbed balls). Measured on reference runs
 with a perturbed wrist (`evaluate --perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,friction=0.5:1`,
-20 subjects x seeds 1,2): precision 8 -> 24 of 40, tripod 8 -> 21 (slide rates 40, 80, 160:
-19/18, 22/21, 24/21); unperturbed, both stay 40 of 40.
+20 subjects x seeds 1,2): precision 8 -> 23 of 40, tripod 8 -> 23; unperturbed, both stay 40
+of 40. (Slide rates 40, 80, 160 gave 19/18, 22/21, 24/21 with a cruder normal, the line to the
+capsule's centre; the normals are glovesim.sim.contacts.outward_normal's.)
 
 In a wrap (FLEXION_PRESS: the power grasp) the digits press along their flexion instead (every
 flexion joint of the digit equally, abduction unchanged): a finger wrapped round a can curls
@@ -70,6 +71,7 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
+from glovesim.sim.contacts import outward_normal
 
 __all__ = [
     "FLEXION_PRESS",
@@ -346,10 +348,9 @@ def opposition_slides(
                 best, point = distance, fromto[3:].copy()
         if point is None or best > touching_m:
             continue
-        outward = data.geom_xpos[pad] - point
-        length = float(np.linalg.norm(outward))
-        if length > 1e-9:
-            normals[finger] = outward / length
+        normal = outward_normal(model, data, pad, point)
+        if np.any(normal):
+            normals[finger] = normal
     out = {finger: np.zeros(len(JOINT_NAMES)) for finger in shares}
     fingers = [f for f in normals if f != "thumb"]
     if "thumb" not in normals or not fingers:

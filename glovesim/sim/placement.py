@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES
+from glovesim.sim.contacts import outward_normal
 from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 from glovesim.sim.phases import minimum_jerk
 
@@ -223,22 +224,14 @@ class _Scene:
 
     def contact(self, geom: int) -> tuple[np.ndarray, np.ndarray]:
         """Where the geom meets the object (the object's nearest point) and the outward normal
-        there (`outward_normal`)."""
+        there (glovesim.sim.contacts.outward_normal)."""
         best, point = np.inf, np.zeros(3)
         fromto = np.zeros(6)
         for o in self.object:
             distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), 0.1, fromto)
             if distance < best:
                 best, point = distance, fromto[3:].copy()
-        centre = self.data.geom_xpos[geom]
-        if self.model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            axis = self.data.geom_xmat[geom].reshape(3, 3)[:, 2]
-            half = float(self.model.geom_size[geom][1])
-            along = float(np.clip(axis @ (point - centre), -half, half))
-            centre = centre + along * axis
-        direction = centre - point
-        length = float(np.linalg.norm(direction))
-        return point, (direction / length if length > 1e-9 else np.zeros(3))
+        return point, outward_normal(self.model, self.data, geom, point)
 
     def geom_distance(self, first: int, second: int, distmax: float = 0.02) -> float:
         return mujoco.mj_geomDistance(self.model, self.data, first, second, distmax, None)
