@@ -105,7 +105,18 @@ def prepare_scenario(
     (glovesim.sim.perturbation)."""
     perturbation = perturbation or Perturbation()
     fitted: list[Placement] = []
-    fit = _object_fit(scenario, fitted)
+    scene = None
+    if _fits_posture(scenario):
+        # The subject's hand length is known before its trial is: the scene is built once, for
+        # the fit and the run (a perturbed mass or friction does not move a distance query).
+        from glovesim.sources import subject_for
+
+        source = scenario.source
+        length_mm = (
+            scenario.hand.length_mm or subject_for(source.subject, source.seed).hand_length_mm
+        )
+        scene = _scene(scenario, length_mm / 1000.0, perturbation)
+    fit = _object_fit(scenario, scene, fitted) if scene is not None else None
     frames = glove_frames(scenario.source, scenario.pattern, fit)
     if len(frames) < 2:
         raise GlovesimError(f"{frames.label}: fewer than two glove frames")
@@ -122,7 +133,9 @@ def prepare_scenario(
     targets = frame_angles(frames, estimator)
     length_mm = scenario.hand.length_mm or frames.hand_length_mm
     hand_length_m = length_mm / 1000.0 if length_mm else NOMINAL_HAND_LENGTH_M
-    model, hand_pos, hand_quat = _scene(scenario, hand_length_m, perturbation)
+    if scene is None:
+        scene = _scene(scenario, hand_length_m, perturbation)
+    model, hand_pos, hand_quat = scene
     hand_pos, hand_quat, approach = place_wrist(
         model,
         scenario,
@@ -175,24 +188,28 @@ def _solve(
     )
 
 
-def _object_fit(scenario: Scenario, fitted: list[Placement]) -> PostureFit | None:
-    """The fit of a synthetic subject's grasp to the scenario's object ([source].posture =
-    "object"; glovesim.sim.placement.FITTED_DIGITS), for the subject's own hand in the
-    scenario's (unperturbed) scene: the wrist pose and the grasp's digits solved together.
-    Each solution is appended to `fitted` (the run's wrist pose is the last one's)."""
-    source = scenario.source
-    digits = FITTED_DIGITS.get(scenario.grasp, ())
-    if (
-        source.kind == "recording"
-        or source.posture != "object"
-        or not digits
-        or scenario.hand.placement != "solve"
-    ):
-        return None
-    from glovesim.sources import subject_for
+def _fits_posture(scenario: Scenario) -> bool:
+    """Whether a run fits its synthetic subject's grasp to the object ([source].posture =
+    "object", a grasp of glovesim.sim.placement.FITTED_DIGITS, the wrist solved)."""
+    return (
+        scenario.source.kind != "recording"
+        and scenario.source.posture == "object"
+        and bool(FITTED_DIGITS.get(scenario.grasp))
+        and scenario.hand.placement == "solve"
+    )
 
-    length_mm = scenario.hand.length_mm or subject_for(source.subject, source.seed).hand_length_mm
-    model, hand_pos, hand_quat = _scene(scenario, length_mm / 1000.0)
+
+def _object_fit(
+    scenario: Scenario,
+    scene: tuple[mujoco.MjModel, np.ndarray, np.ndarray],
+    fitted: list[Placement],
+) -> PostureFit:
+    """The fit of a synthetic subject's grasp to the scenario's object, in the run's scene
+    (model, nominal wrist position, orientation) for the subject's own hand: the wrist pose and
+    the grasp's digits (FITTED_DIGITS) solved together. Each solution is appended to `fitted`
+    (the run's wrist pose is the last one's)."""
+    model, hand_pos, hand_quat = scene
+    digits = FITTED_DIGITS[scenario.grasp]
 
     def fit(posture: np.ndarray) -> np.ndarray:
         placed = _solve(model, scenario, np.asarray(posture), hand_pos, hand_quat, digits)
