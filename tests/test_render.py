@@ -14,7 +14,6 @@ from glovesim.joints import JOINT_NAMES
 from glovesim.sim.hand import ObjectPlacement, build_scene, hand_qpos
 from glovesim.sim.render import (
     Renderer,
-    frame_subject,
     render_file,
     render_picture,
     render_video,
@@ -160,18 +159,6 @@ def test_bad_input_is_a_clear_error_and_writes_nothing(
     with pytest.raises(RenderError, match="camera"):
         render_picture(model, model.qpos0, tmp_path / "bad.png", camera="nowhere")
     assert list(tmp_path.iterdir()) == []
-
-
-def test_camera_frames_hand_and_object(model: mujoco.MjModel) -> None:
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    view = frame_subject(model, [data])
-    hand = data.body("palm").xpos
-    can = data.body("object").xpos
-    centre = np.array(view.lookat)
-    # Looks between the hand and the can, from a distance that holds both (not the whole room).
-    assert np.linalg.norm(centre - (hand + can) / 2) < 0.1
-    assert 0.1 < view.distance < 1.0
 
 
 def test_unusable_gl_backend_is_a_render_error(

@@ -376,7 +376,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _camera(self) -> Any:
         if self._view is None:
-            from glovesim.sim.render import frame_subject
+            from glovesim.sim.camera import frame_subject
 
             # Frame the start and the lifted end, so the camera keeps still through a lift.
             lifted = mujoco.MjData(self.model)

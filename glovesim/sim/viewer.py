@@ -58,7 +58,7 @@ class Viewer:
 
 def open_viewer(model: mujoco.MjModel, data: mujoco.MjData, *, frame: bool = True) -> Viewer:
     """The passive viewer on (model, data), its side panels hidden and (frame) its camera on
-    the hand and the object (glovesim.sim.render.frame_subject). The caller calls .sync()
+    the hand and the object (glovesim.sim.camera.frame_subject). The caller calls .sync()
     after stepping and .close() at the end."""
     if not display_available():
         raise RenderError(
@@ -71,7 +71,7 @@ def open_viewer(model: mujoco.MjModel, data: mujoco.MjData, *, frame: bool = Tru
     handle = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
     viewer = Viewer(handle, [t for t in threading.enumerate() if t not in before])
     if frame:
-        from glovesim.sim.render import frame_subject
+        from glovesim.sim.camera import frame_subject
 
         view = frame_subject(model, [data], margin=1.2)
         with viewer.lock():
