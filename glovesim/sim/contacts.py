@@ -137,72 +137,94 @@ class ContactReader:
         self.hand_geom = digit_of >= 0
         self.friction = float(model.geom_friction[self.object_geom][:, 0].max())
         self._wrench = np.zeros(6)
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._digit_list: list[int] = digit_of.tolist()
+        self._distal_list: list[bool] = distal.tolist()
+        self._object_list: list[bool] = self.object_geom.tolist()
 
-    def _normal_forces(self, data: mujoco.MjData, rows: np.ndarray) -> np.ndarray:
+    def _normal_forces(self, data: mujoco.MjData, rows: list[int]) -> list[float]:
         """The normal force of each contact in `rows`, N (>= 0)."""
-        if self.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+        if self._elliptic:
             # An elliptic cone's constraint force is in the contact frame: its first row is the
             # normal force (what mj_contactForce returns first), read without a call per contact.
-            address = data.contact.efc_address[rows]
-            forces = np.where(address >= 0, data.efc_force[np.maximum(address, 0)], 0.0)
-        else:
-            forces = np.empty(len(rows))
-            for k, i in enumerate(rows):
-                mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
-                forces[k] = self._wrench[0]
-        return np.maximum(forces, 0.0)
+            address = data.contact.efc_address
+            efc = data.efc_force
+            forces = []
+            for i in rows:
+                row = int(address[i])
+                forces.append(max(float(efc[row]), 0.0) if row >= 0 else 0.0)
+            return forces
+        forces = []
+        for i in rows:
+            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
+            forces.append(max(float(self._wrench[0]), 0.0))
+        return forces
 
     def read(self, data: mujoco.MjData, *, geometry: bool = False) -> ContactSnapshot:
-        """The contacts now; with `geometry`, also their points and normals (for ferrari_canny)."""
+        """The contacts now; with `geometry`, also their points and normals (for ferrari_canny).
+
+        (Plain Python over the few contacts of a grasp: this runs every control tick, and numpy
+        calls on arrays of five to ten entries cost more than the loop.)"""
         snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         ncon = data.ncon
         if not ncon:
             return snapshot
-        geoms = data.contact.geom[:ncon]
-        digit_pairs = self.digit_of[geoms]
-        own = np.flatnonzero(
-            (digit_pairs[:, 0] >= 0) & (digit_pairs[:, 1] >= 0)
-            & (digit_pairs[:, 0] != digit_pairs[:, 1])
-        )  # fmt: skip
-        if len(own):
-            self_force = np.zeros(len(DIGITS))
-            forces = self._normal_forces(data, own)
-            np.add.at(self_force, digit_pairs[own, 0], forces)
-            np.add.at(self_force, digit_pairs[own, 1], forces)
-            snapshot.self_force = {
-                DIGITS[d]: float(self_force[d]) for d in np.flatnonzero(self_force)
-            }
-        first_hand = self.hand_geom[geoms[:, 0]] & self.object_geom[geoms[:, 1]]
-        second_hand = self.hand_geom[geoms[:, 1]] & self.object_geom[geoms[:, 0]]
-        rows = np.flatnonzero(first_hand | second_hand)
-        if not len(rows):
+        digit_of, on_object = self._digit_list, self._object_list
+        own: list[int] = []
+        rows: list[int] = []
+        hands: list[int] = []
+        signs: list[float] = []
+        for i, (first, second) in enumerate(data.contact.geom[:ncon].tolist()):
+            a, b = digit_of[first], digit_of[second]
+            if a >= 0 and b >= 0:
+                if a != b:
+                    own.append(i)
+            elif a >= 0 and on_object[second]:
+                rows.append(i)
+                hands.append(first)
+                signs.append(1.0)
+            elif b >= 0 and on_object[first]:
+                rows.append(i)
+                hands.append(second)
+                # The contact normal points from geom1 to geom2: make it point into the object.
+                signs.append(-1.0)
+        if own:
+            self_force = [0.0] * len(DIGITS)
+            geom = data.contact.geom
+            for i, force in zip(own, self._normal_forces(data, own), strict=True):
+                self_force[digit_of[int(geom[i, 0])]] += force
+                self_force[digit_of[int(geom[i, 1])]] += force
+            snapshot.self_force = {DIGITS[d]: f for d, f in enumerate(self_force) if f}
+        if not rows:
             return snapshot
         snapshot.count = len(rows)
-        snapshot.deepest = max(0.0, -float(data.contact.dist[rows].min()))
-        hand = np.where(first_hand[rows], geoms[rows, 0], geoms[rows, 1])
-        digits = self.digit_of[hand]
-        per_digit = np.zeros(len(DIGITS))
-        np.add.at(per_digit, digits, self._normal_forces(data, rows))
-        snapshot.force = {d: float(per_digit[k]) for k, d in enumerate(DIGITS)}
-        # The contact normal points from geom1 to geom2: make it point into the object.
-        normals = data.contact.frame[rows, :3] * np.where(first_hand[rows], 1.0, -1.0)[:, None]
-        # (Vectorised over the contacts: this runs every control tick.)
+        dist = data.contact.dist
+        snapshot.deepest = max(0.0, -min(float(dist[i]) for i in rows))
+        per_digit = [0.0] * len(DIGITS)
         parts = snapshot.parts
-        parts.update(DIGITS[d] for d in np.unique(digits))
-        for d in np.unique(digits[self.distal[hand]]):
-            parts.add(f"{DIGITS[d]}_tip")
+        for g, force in zip(hands, self._normal_forces(data, rows), strict=True):
+            digit = digit_of[g]
+            per_digit[digit] += force
+            parts.add(DIGITS[digit])
+            if self._distal_list[g]:
+                parts.add(f"{DIGITS[digit]}_tip")
         if "thumb_tip" in parts:
             parts.add("thumb_pad")
-        for k in np.flatnonzero(digits == _INDEX):
-            # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
-            # frame has only its z axis defined (along the capsule).
-            radial = data.xmat[self.model.geom_bodyid[hand[k]]].reshape(3, 3)[:, 1]
-            if abs(float(radial @ normals[k])) >= _SIDE_COSINE:
-                parts.add("index_side")
-                break
+        snapshot.force = dict(zip(DIGITS, per_digit, strict=True))
+        frame = data.contact.frame
+        if "index" in parts:
+            for i, g, sign in zip(rows, hands, signs, strict=True):
+                if digit_of[g] != _INDEX:
+                    continue
+                # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
+                # frame has only its z axis defined (along the capsule).
+                radial = data.xmat[self.model.geom_bodyid[g]].reshape(3, 3)[:, 1]
+                if abs(float(radial @ frame[i, :3]) * sign) >= _SIDE_COSINE:
+                    parts.add("index_side")
+                    break
         if geometry:
             snapshot.points = data.contact.pos[rows].copy()
-            snapshot.normals = normals.copy()
+            snapshot.normals = frame[rows, :3] * np.asarray(signs)[:, None]
         return snapshot
 
 
