@@ -35,6 +35,7 @@ __all__ = [
     "GraspRequirement",
     "ferrari_canny",
     "missing_contacts",
+    "nearest_object_point",
     "outward_normal",
 ]
 
@@ -226,6 +227,25 @@ class ContactReader:
             snapshot.points = data.contact.pos[rows].copy()
             snapshot.normals = frame[rows, :3] * np.asarray(signs)[:, None]
         return snapshot
+
+
+def nearest_object_point(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geom: int,
+    object_geoms: Iterable[int],
+    distmax: float,
+) -> tuple[float, np.ndarray | None]:
+    """(signed distance, the object's nearest point) of a hand geom to the object's nearest
+    geom (mujoco.mj_geomDistance, looking no farther than distmax); (inf, None) when the object
+    has no geom."""
+    fromto = np.zeros(6)
+    best, point = np.inf, None
+    for g in object_geoms:
+        distance = mujoco.mj_geomDistance(model, data, int(geom), int(g), distmax, fromto)
+        if distance < best:
+            best, point = distance, fromto[3:].copy()
+    return best, point
 
 
 def outward_normal(

@@ -71,7 +71,7 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
-from glovesim.sim.contacts import outward_normal
+from glovesim.sim.contacts import nearest_object_point, outward_normal
 
 __all__ = [
     "FLEXION_PRESS",
@@ -212,6 +212,14 @@ class GripController:
     def reset(self) -> None:
         self.offset_deg[:] = 0.0
 
+    def _advance(self, finger: str, degrees: float, direction: np.ndarray) -> None:
+        """Move the finger's offsets `degrees` along `direction` (20 entries), each joint's
+        within max_offset_deg either way."""
+        rows = self._joints[finger]
+        bound = self.settings.max_offset_deg
+        moved = self.offset_deg[rows] + degrees * np.asarray(direction)[rows]
+        self.offset_deg[rows] = np.clip(moved, -bound, bound)
+
     def update(
         self,
         force: Mapping[str, float],
@@ -241,38 +249,32 @@ class GripController:
             # Pressing on another part of the hand counts as pressing: a thumb closed onto the
             # index (a posture that leaves no room for the key) opens until it presses with
             # no more than its target, instead of crushing its own finger.
-            measured = float(force.get(finger, 0.0))
-            if self_force is not None:
-                measured += float(self_force.get(finger, 0.0))
+            measured = _pressing(force, self_force, finger)
             if measured <= 0.0:
                 rate = s.close_rate_deg_s if squeezing else 0.0
             else:
                 rate = s.gain * (self.target_n[finger] - measured)
                 if not squeezing:
                     rate = min(rate, 0.0)
-            rows = self._joints[finger]
             if slides is not None and measured > 0.0 and finger in slides:
-                slide = s.slide_rate_deg_s * dt * np.asarray(slides[finger])[rows]
-                self.offset_deg[rows] = np.clip(
-                    self.offset_deg[rows] + slide, -s.max_offset_deg, s.max_offset_deg
-                )
-            if rate == 0.0:
-                continue
-            step = rate * dt * np.asarray(directions[finger])[rows]
-            bound = s.max_offset_deg
-            self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
+                self._advance(finger, s.slide_rate_deg_s * dt, slides[finger])
+            if rate != 0.0:
+                self._advance(finger, rate * dt, directions[finger])
         for finger in self.support:
             # Closes until it touches (the object, or another part of the hand), then stays.
-            touching = float(force.get(finger, 0.0))
-            if self_force is not None:
-                touching += float(self_force.get(finger, 0.0))
-            if not squeezing or touching > 0.0 or finger not in directions:
-                continue
-            rows = self._joints[finger]
-            step = s.close_rate_deg_s * dt * np.asarray(directions[finger])[rows]
-            bound = s.max_offset_deg
-            self.offset_deg[rows] = np.clip(self.offset_deg[rows] + step, -bound, bound)
+            if squeezing and finger in directions and _pressing(force, self_force, finger) <= 0:
+                self._advance(finger, s.close_rate_deg_s * dt, directions[finger])
         return self.offset_deg.copy()
+
+
+def _pressing(
+    force: Mapping[str, float], self_force: Mapping[str, float] | None, finger: str
+) -> float:
+    """The force a finger presses with: on the object, and on another part of the hand."""
+    pressing = float(force.get(finger, 0.0))
+    if self_force is not None:
+        pressing += float(self_force.get(finger, 0.0))
+    return pressing
 
 
 def press_directions(
@@ -289,33 +291,41 @@ def press_directions(
     Pressing along it presses the pad into the object whatever the finger's posture, where
     "more flexion" would slide a thumb across a ball."""
     out: dict[str, np.ndarray] = {}
-    fromto = np.zeros(6)
     jac = np.zeros((3, model.nv))
     for finger in fingers:
         pad = model.geom(f"{finger}_distal").id
-        centre = data.geom_xpos[pad]
-        best = np.inf
-        target = None
-        for g in object_geoms:
-            distance = mujoco.mj_geomDistance(model, data, pad, int(g), 0.05, fromto)
-            if distance < best:
-                best = distance
-                target = fromto[3:].copy()
+        _, target = nearest_object_point(model, data, pad, object_geoms, 0.05)
         direction = np.zeros(len(JOINT_NAMES))
         if target is not None:
-            toward = target - centre
-            length = float(np.linalg.norm(toward))
-            if length > 1e-9:
-                mujoco.mj_jac(model, data, jac, None, centre, int(model.geom_bodyid[pad]))
-                rows = [
-                    JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))
-                ]
-                motion = jac[:, joint_dofs[rows]].T @ (toward / length)
-                largest = float(np.abs(motion).max())
-                if largest > 1e-12:
-                    direction[rows] = motion / largest
+            _pad_motion(model, data, jac, finger, pad, target - data.geom_xpos[pad], joint_dofs,
+                        direction)  # fmt: skip
         out[finger] = direction
     return out
+
+
+def _pad_motion(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    jac: np.ndarray,
+    finger: str,
+    pad: int,
+    toward: np.ndarray,
+    joint_dofs: np.ndarray,
+    out: np.ndarray,
+    size: float = 1.0,
+) -> None:
+    """Write into `out` (20 entries, JOINT_NAMES order) the motion of the finger's four joints
+    that moves its pad centre along `toward`: J^T u, scaled so its largest entry is `size`;
+    nothing when `toward` or the motion vanishes."""
+    length = float(np.linalg.norm(toward))
+    if length <= 1e-9:
+        return
+    mujoco.mj_jac(model, data, jac, None, data.geom_xpos[pad], int(model.geom_bodyid[pad]))
+    rows = [JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))]
+    motion = jac[:, joint_dofs[rows]].T @ (toward / length)
+    largest = float(np.abs(motion).max())
+    if largest > 1e-12:
+        out[rows] = size * motion / largest
 
 
 def opposition_slides(
@@ -336,16 +346,11 @@ def opposition_slides(
     load. J^T t, t the normal's wanted direction projected onto the contact's tangent plane
     (its length the sine of the misalignment), scaled so its largest entry is |t|; zero for a
     pad not touching (within touching_m) or with nothing touching opposite it."""
-    fromto = np.zeros(6)
     jac = np.zeros((3, model.nv))
     normals: dict[str, np.ndarray] = {}
     for finger in shares:
         pad = model.geom(f"{finger}_distal").id
-        best, point = np.inf, None
-        for g in object_geoms:
-            distance = mujoco.mj_geomDistance(model, data, pad, int(g), 0.01, fromto)
-            if distance < best:
-                best, point = distance, fromto[3:].copy()
+        best, point = nearest_object_point(model, data, pad, object_geoms, 0.01)
         if point is None or best > touching_m:
             continue
         normal = outward_normal(model, data, pad, point)
@@ -365,10 +370,5 @@ def opposition_slides(
         if size < SLIDE_DEADBAND:
             continue
         pad = model.geom(f"{finger}_distal").id
-        mujoco.mj_jac(model, data, jac, None, data.geom_xpos[pad], int(model.geom_bodyid[pad]))
-        rows = [JOINT_NAMES.index(j) for j in (*flexion_joints(finger), abduction_joint(finger))]
-        motion = jac[:, joint_dofs[rows]].T @ (tangent / size)
-        largest = float(np.abs(motion).max())
-        if largest > 1e-12:
-            out[finger][rows] = size * motion / largest
+        _pad_motion(model, data, jac, finger, pad, tangent, joint_dofs, out[finger], size)
     return out

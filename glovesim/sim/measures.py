@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -55,12 +56,9 @@ class EpisodeMeasures:
     _log_every: int
     _wall_start: float
 
-    @property
-    def phase_times(self) -> dict[str, float]:  # the engine's
-        raise NotImplementedError
-
-    def read_contacts(self, *, geometry: bool = False) -> ContactSnapshot:  # the engine's
-        raise NotImplementedError
+    # The engine's (glovesim.sim.episode.Episode): a property and a method.
+    phase_times: dict[str, float]
+    read_contacts: Callable[..., ContactSnapshot]
 
     def _pair_mask(self) -> np.ndarray:
         ncon = self.data.ncon

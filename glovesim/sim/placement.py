@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES
-from glovesim.sim.contacts import outward_normal
+from glovesim.sim.contacts import nearest_object_point, outward_normal
 from glovesim.sim.hand import HAND_ROOT, MOCAP_BODY, OBJECT_BODY, hand_qpos
 from glovesim.sim.phases import minimum_jerk
 
@@ -225,12 +225,9 @@ class _Scene:
     def contact(self, geom: int) -> tuple[np.ndarray, np.ndarray]:
         """Where the geom meets the object (the object's nearest point) and the outward normal
         there (glovesim.sim.contacts.outward_normal)."""
-        best, point = np.inf, np.zeros(3)
-        fromto = np.zeros(6)
-        for o in self.object:
-            distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), 0.1, fromto)
-            if distance < best:
-                best, point = distance, fromto[3:].copy()
+        _, point = nearest_object_point(self.model, self.data, geom, self.object, 0.1)
+        if point is None:
+            point = np.zeros(3)
         return point, outward_normal(self.model, self.data, geom, point)
 
     def geom_distance(self, first: int, second: int, distmax: float = 0.02) -> float:
@@ -433,13 +430,13 @@ def solve_placement(
             max_nfev=40 if not fit.size else _FIT_NFEV,
         ).x  # fmt: skip
 
-    def cost(x: np.ndarray) -> float:
-        return float(np.sum(residuals(x) ** 2))
-
-    def fits(x: np.ndarray) -> bool:
-        """The pads within 1 mm of the surface and in balance (1 mm of gap's worth)."""
+    def judged(x: np.ndarray) -> tuple[float, bool]:
+        """(cost, fits): the squared residuals' sum, and whether the pads lie within 1 mm of the
+        surface and in balance (1 mm of gap's worth)."""
         values = residuals(x)
-        return bool(np.all(np.abs(values[: len(groups)]) <= 1.0)) and cost(x) <= len(groups) + 1.0
+        cost = float(np.sum(values**2))
+        on_surface = bool(np.all(np.abs(values[: len(groups)]) <= 1.0))
+        return cost, on_surface and cost <= len(groups) + 1.0
 
     zero = np.zeros(6 + fit.size)
     balancing[0] = False
@@ -453,12 +450,14 @@ def solve_placement(
         # may hold it in the web, the pads deep inside. So the fit also starts from the pose
         # with the balance on, and from the digits opened (FIT_OPENING_DEG, then twice that,
         # less flexion: the pads outside the object, closing onto it), until one fits.
+        cost, fits = judged(x)
         for start in (zero, fit.opened(FIT_OPENING_DEG), fit.opened(2.0 * FIT_OPENING_DEG)):
-            if fits(x):
+            if fits:
                 break
             other = solve(start)
-            if cost(other) < cost(x):
-                x = other
+            other_cost, other_fits = judged(other)
+            if other_cost < cost:
+                x, cost, fits = other, other_cost, other_fits
     solution_x = x
     pos, quat = _compose(solution_x[:6], pos0, quat0, centre)
     posture = fit.posture(solution_x[6:])
