@@ -11,7 +11,10 @@ import pytest
 
 from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.episode import Episode
+from glovesim.sim.hand import HOLD_TORQUESCALE, HOLD_TORQUESCALE_INDEX
 from glovesim.sim.phases import (
+    GIVER_FIRM_TURNING,
+    GIVER_RELAX_S,
     LIVE_PHASE,
     PHASES,
     WRAP_REACH_ON_M,
@@ -116,3 +119,41 @@ def test_a_wraps_reach_that_arrives_untouched_carries_on_along_the_palms_normal(
         assert -1e-12 <= along <= WRAP_REACH_ON_M + 1e-12
         assert np.array_equal(episode.mocap_start, episode.data.mocap_pos[episode.mocap])
     assert along > 0.01
+
+
+def _giver_turning(episode: Episode) -> float:
+    return float(episode.model.eq_data[episode.hold_eq, HOLD_TORQUESCALE_INDEX])
+
+
+def test_the_giver_holds_the_key_firmly_against_turning_until_the_squeeze() -> None:
+    setup = prepare_scenario(load_scenario(SCENARIOS_DIR / "lateral.toml"))
+    episode = Episode(setup, log_fps=None)
+    firm = HOLD_TORQUESCALE * GIVER_FIRM_TURNING["lateral"]
+    assert firm > HOLD_TORQUESCALE
+    squeeze = episode.phase_start("squeeze")
+    seen = []
+    while episode.time_s < squeeze + GIVER_RELAX_S + 0.05:
+        t = episode.time_s
+        episode.tick()
+        seen.append((t, _giver_turning(episode)))
+    before = [scale for t, scale in seen if t < squeeze - 1e-9]
+    relaxing = [scale for t, scale in seen if squeeze - 1e-9 <= t <= squeeze + GIVER_RELAX_S]
+    assert before and all(scale == pytest.approx(firm) for scale in before)
+    # It relaxes during the squeeze, never below the weld's own, and is the weld's own by the
+    # end of GIVER_RELAX_S: the release lets go of a hold as soft as the other grasps'.
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(relaxing))
+    assert all(scale >= HOLD_TORQUESCALE - 1e-12 for scale in relaxing)
+    assert seen[-1][1] == pytest.approx(HOLD_TORQUESCALE)
+    # A new episode on the same model holds firmly again.
+    episode.reset()
+    episode.tick()
+    assert _giver_turning(episode) == pytest.approx(firm)
+
+
+def test_other_grasps_keep_the_giver_as_it_is() -> None:
+    assert "precision" not in GIVER_FIRM_TURNING
+    setup = prepare_scenario(load_scenario(SCENARIOS_DIR / "precision.toml"))
+    episode = Episode(setup, log_fps=None)
+    while episode.phase in ("settle", "close", "squeeze"):
+        episode.tick()
+        assert _giver_turning(episode) == HOLD_TORQUESCALE

@@ -64,6 +64,10 @@ MOCAP_BODY = "hand_mocap"
 OBJECT_BODY = "object"
 OBJECT_HOLD = "object_hold"
 OBJECT_HOLDER = "object_holder"
+# The held object's weld: its torquescale (eq_data[10]), how stiffly it resists turning against
+# how stiffly it resists moving (glovesim.sim.phases firms it up for some grasps' reach).
+HOLD_TORQUESCALE = 1.0
+HOLD_TORQUESCALE_INDEX = 10
 _OBJECT_PREFIX = "object_"
 
 # Where the hand waits when nothing else is asked: 20 cm above the table top (0.72 m), palm
@@ -194,7 +198,7 @@ def _attach_object(spec: mujoco.MjSpec, placement: ObjectPlacement) -> None:
         # Anchor at the object's origin, relative pose identity (both start at the same pose).
         data = np.zeros(len(hold.data))
         data[6] = 1.0
-        data[10] = 1.0  # torquescale
+        data[HOLD_TORQUESCALE_INDEX] = HOLD_TORQUESCALE
         hold.data = data
     elif placement.support != "table":
         raise ScenarioError(

@@ -39,6 +39,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from glovesim.sim.hand import HOLD_TORQUESCALE, HOLD_TORQUESCALE_INDEX
+
 if TYPE_CHECKING:
     from glovesim.sim.episode import Episode
     from glovesim.sim.scenario import Scenario
@@ -46,6 +48,8 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROL_DT",
     "DISTURBANCE_DIRECTIONS",
+    "GIVER_FIRM_TURNING",
+    "GIVER_RELAX_S",
     "LIVE_PHASE",
     "PHASES",
     "WRAP_REACH_ON_M",
@@ -72,6 +76,13 @@ LIVE_PHASE = "live"
 # of 40 power grasps instead of 12 (16 stopping at the first touch alone).
 WRAP_REACH_ON_M_S = 0.08
 WRAP_REACH_ON_M = 0.03
+# The giver's hold against turning while the receiver's hand reaches and closes, per grasp: this
+# many times the held weld's own rotational stiffness during the settle and the close, relaxing
+# to it over the first GIVER_RELAX_S of the squeeze (`_giver_hold`). Measured on the lateral
+# pinch (docs/hand-model.md): with the wrist perturbed 25 -> 28 of 40 (seeds 1, 2) and 24 -> 29
+# (seeds 3, 4, not tuned on).
+GIVER_FIRM_TURNING: dict[str, float] = {"lateral": 5.0}
+GIVER_RELAX_S = 0.5
 
 
 def minimum_jerk(tau: float) -> float:
@@ -136,6 +147,7 @@ def _squeezed(episode: Episode, t: float) -> float:
 def _reach(episode: Episode, t: float) -> None:
     """The wrist travels in from the reach's start, arriving when the squeeze begins (or, for a
     reach before the close, when the close begins: `_wrap_reach`)."""
+    _giver_hold(episode, t)
     if episode.setup.reach_before_close:
         _wrap_reach(episode, t)
         return
@@ -185,8 +197,34 @@ def _wrap_reach(episode: Episode, t: float) -> None:
 
 
 def _at_approach_pose(episode: Episode, t: float) -> None:
+    _giver_hold(episode, t)
     if episode.reaching:
         episode.data.mocap_pos[episode.mocap] = episode.mocap_start
+
+
+def _giver_hold(episode: Episode, t: float) -> None:
+    """How firmly the giver holds a held object against turning (GIVER_FIRM_TURNING, per
+    grasp): firm while the receiver's hand reaches and closes, relaxing to the weld's own over
+    the first GIVER_RELAX_S of the squeeze, as the receiver's grip rises (Mason and MacKenzie,
+    Exp. Brain Res. 163, 2005: the giver's grip holds until the receiver's grip force starts to
+    rise, then decays with it). Why: the weld's stiffness is an acceleration's, so it scales
+    with the object's inertia; a 20 g key's weld resists turning with about 0.005 N m/rad, and a
+    closing fingertip that brushes it with half a newton turned it 20-30 degrees in the giver's
+    hand, the pinch then closing on a turned key. A giver's pinch holds a key far more firmly.
+    Firm for the whole hand-over it fails the other way: the pads' imbalance is stored against
+    the stiff hold and set free at the release (torquescale 10 throughout: 35 of 40 unperturbed
+    lateral pinches held, 100: 18), so the hold relaxes before the giver lets go."""
+    firm = GIVER_FIRM_TURNING.get(episode.scenario.grasp) if episode.scenario else None
+    if firm is None or episode.hold_eq < 0:
+        return
+    if t < episode.phase_start("squeeze"):
+        scale = firm
+    else:
+        relax_s = min(GIVER_RELAX_S, episode.scenario_phases.squeeze_s)
+        tau = (t - episode.phase_start("squeeze")) / relax_s if relax_s > 0 else 1.0
+        # Geometric, as the release's softening: equal ratios in equal times.
+        scale = firm ** (1.0 - min(max(tau, 0.0), 1.0))
+    episode.model.eq_data[episode.hold_eq, HOLD_TORQUESCALE_INDEX] = HOLD_TORQUESCALE * scale
 
 
 def _start_release(episode: Episode) -> None:
