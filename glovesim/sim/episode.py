@@ -36,7 +36,12 @@ import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
-from glovesim.sim.grip import GripController, opposition_slides, press_directions
+from glovesim.sim.grip import (
+    GripController,
+    aperture_directions,
+    opposition_slides,
+    press_directions,
+)
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -72,6 +77,8 @@ INITIAL_OVERLAP_M = 0.001
 _PHASE_EPS = 1e-9
 # The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
 _PRESS_DIRECTION_TICKS = 5
+# The grip opens (GripSettings.preshape_deg) over this long before a descending reach starts.
+PRESHAPE_LEAD_S = 0.3
 _HAND_ROOT = "palm"
 
 
@@ -368,6 +375,7 @@ class Episode(EpisodeMeasures):
         if self.grip is not None:
             self.grip.reset()
         self._press = {}
+        self._aperture: dict[str, np.ndarray] | None = None
         self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         if self.reach is not None:
             self.reach.reset()
@@ -465,6 +473,8 @@ class Episode(EpisodeMeasures):
         # opposition (glovesim.sim.grip.opposition_slides) and the arm brings the hand to the
         # digits that miss it (glovesim.sim.reach); after it, the digits only press.
         squeeze = phase.name == "squeeze"
+        if phase.name == "close":
+            self._preshape()
         if squeeze and self.reach is not None:
             self.reach.update(
                 self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s
@@ -497,6 +507,32 @@ class Episode(EpisodeMeasures):
             self_force=self._snapshot.self_force,
             slides=self._slides if regrasp else None,
         )
+
+    def _preshape(self) -> None:
+        """The grip's aperture while a descending reach brings the hand down onto the object:
+        the thumb opens preshape_deg past the glove's posture, away from the other digits of the
+        grasp, over the PRESHAPE_LEAD_S before the descent, and stays open until the squeeze,
+        where the loop closes it onto the object. People open their grip wider than the object
+        while they reach for it and close it as the hand arrives (Jeannerod, "The timing of
+        natural prehension movements", J. Mot. Behav. 16, 1984: a peak aperture some 20-30 mm
+        past the object's size): a thumb already at its grasp posture over a book's near cover
+        lands on its top edge when the wrist is a few millimetres or degrees off."""
+        assert self.grip is not None
+        if self.grip.settings.preshape_deg <= 0.0 or not self.reaching:
+            return
+        if self.setup.reach_before_close or "thumb" not in self.grip.fingers:
+            return
+        descent = self.phase_start("squeeze") - self.approach_s
+        share = (self.time_s - (descent - PRESHAPE_LEAD_S)) / PRESHAPE_LEAD_S
+        if share <= 0.0:
+            return
+        if self._aperture is None:
+            others = [f for f in (*self.grip.fingers, *self.grip.support) if f != "thumb"]
+            self._aperture = aperture_directions(
+                self.model, self.data, ("thumb",), others, self._joint_dofs
+            )
+        if self._snapshot.force.get("thumb", 0.0) < TOUCH_N:
+            self.grip.open_aperture(self._aperture, min(share, 1.0))
 
     def touches_object(self) -> bool:
         """The hand touched the object at the last tick: its normal forces on it (digits and

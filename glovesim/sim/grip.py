@@ -86,6 +86,7 @@ __all__ = [
     "SUPPORT_FINGERS",
     "GripController",
     "GripSettings",
+    "aperture_directions",
     "opposition_slides",
     "press_directions",
 ]
@@ -166,6 +167,7 @@ class GripSettings:
     slide_rate_deg_s: float = 160.0
     reach_rate_mm_s: float = 40.0
     reach_max_mm: float = 20.0
+    preshape_deg: float = 0.0
 
 
 class GripController:
@@ -297,6 +299,16 @@ class GripController:
                 self._advance(finger, s.close_rate_deg_s * dt, directions[finger])
         return self.offset_deg.copy()
 
+    def open_aperture(self, directions: Mapping[str, np.ndarray], share: float) -> None:
+        """Open each digit of `directions` (`aperture_directions`) to `share` (0-1) of
+        preshape_deg past the glove's posture; a digit that touches the object already is left
+        to the loop."""
+        for finger, direction in directions.items():
+            rows = self._joints.get(finger)
+            if rows is None:
+                continue
+            self.offset_deg[rows] = -self.settings.preshape_deg * share * direction[rows]
+
     def _side_directions(self, directions: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """SIDE_PRESS fingers: abduction alone, toward the side the distal pad's direction
         abducts to (radial, toward the thumb, when it does not say)."""
@@ -368,6 +380,31 @@ def _pad_motion(
     largest = float(np.abs(motion).max())
     if largest > 1e-12:
         out[rows] = size * motion / largest
+
+
+def aperture_directions(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    digits: Sequence[str],
+    opposing: Sequence[str],
+    joint_dofs: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Per digit, the joint motion that moves its pad toward the centroid of the `opposing`
+    digits' pads (closing the grasp's aperture; its negative opens it), J^T u scaled so its
+    largest entry is 1. Unlike `press_directions` it does not depend on where the object is:
+    a thumb above a book's top edge still opens away from the fingers, not upward."""
+    jac = np.zeros((3, model.nv))
+    centre = np.mean(
+        [data.geom_xpos[model.geom(f"{f}_distal").id] for f in opposing], axis=0
+    )
+    out: dict[str, np.ndarray] = {}
+    for digit in digits:
+        pad = model.geom(f"{digit}_distal").id
+        direction = np.zeros(len(JOINT_NAMES))
+        _pad_motion(model, data, jac, digit, pad, centre - data.geom_xpos[pad], joint_dofs,
+                    direction)  # fmt: skip
+        out[digit] = direction
+    return out
 
 
 def opposition_slides(

@@ -23,7 +23,7 @@
   <worldbody>
     <body name="object">
       <freejoint name="object"/>
-      <geom name="book" class="object" type="box" size="0.018 0.04 0.05" mass="0.25"/>
+      <geom name="book" class="object" type="box" size="0.018 0.06 0.05" mass="0.3"/>
       <site name="object" type="sphere" size="0.004" rgba="1 1 0 1" group="4"/>
     </body>
   </worldbody>
