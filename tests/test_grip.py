@@ -173,3 +173,49 @@ def test_the_lateral_index_presses_with_its_side_along_its_abduction() -> None:
     pinch = GripController("precision", mass_kg=0.02, friction=0.8)
     pinch.update({"thumb": 0.0, "index": 0.0}, _directions(), 0.1, squeezing=True)
     assert pinch.offset_deg[flexion] == pytest.approx([4.0] * 3)
+
+
+def test_the_thumb_opens_its_aperture_before_a_descending_reach_and_closes_in_the_squeeze() -> (
+    None
+):
+    import dataclasses
+
+    from glovesim.sim.episode import PRESHAPE_LEAD_S
+    from glovesim.sim.grip import aperture_directions
+
+    scenario = load_scenario(SCENARIOS_DIR / "extension.toml")
+    assert scenario.grip.preshape_deg > 0 and any(scenario.hand.approach)
+    shut = dataclasses.replace(scenario, grip=dataclasses.replace(scenario.grip, preshape_deg=0.0))
+
+    def thumb_gap_at_descent(s) -> tuple[float, Episode]:
+        episode = Episode(prepare_scenario(s), log_fps=None)
+        descent = episode.phase_start("squeeze") - episode.approach_s
+        while episode.time_s < descent:
+            episode.tick()
+        m, d = episode.model, episode.data
+        thumb = d.geom_xpos[m.geom("thumb_distal").id]
+        fingers = np.mean([d.geom_xpos[m.geom(f"{f}_distal").id] for f in FINGERS[1:]], axis=0)
+        return float(np.linalg.norm(thumb - fingers)), episode
+
+    opened, episode = thumb_gap_at_descent(scenario)
+    closed, _ = thumb_gap_at_descent(shut)
+    # 15 degrees of thumb opening: the pad some 10 mm farther from the fingers as the hand comes
+    # down over the book.
+    assert opened > closed + 0.008
+    assert PRESHAPE_LEAD_S > 0
+    # The opening is along the aperture (away from the fingers, as the thumb was when it began
+    # to open), whatever the object: the thumb's four joints, the largest by preshape_deg.
+    m, d = episode.model, episode.data
+    rows = [JOINT_NAMES.index(f"thumb_{j}") for j in ("ip", "mcp", "cmc", "abd")]
+    others = [i for i in range(len(JOINT_NAMES)) if i not in rows]
+    fresh = aperture_directions(m, d, ("thumb",), FINGERS[1:], episode._joint_dofs)["thumb"]
+    assert np.abs(fresh[rows]).max() == pytest.approx(1.0) and not np.any(fresh[others])
+    used = episode._aperture["thumb"]
+    np.testing.assert_allclose(
+        episode.grip.offset_deg[rows], -scenario.grip.preshape_deg * used[rows], atol=1e-9
+    )
+    assert np.abs(episode.grip.offset_deg[rows]).max() == pytest.approx(scenario.grip.preshape_deg)
+    # In the squeeze the loop closes the thumb onto the cover: it ends touching, holding.
+    result = episode.run_to_end()
+    assert result.success, result.reason
+    assert result.normal_force_n["thumb"] > 1.0

@@ -1,8 +1,11 @@
 <mujoco model="book">
   <!--
-    Extension grasp: a hardback, 100 x 80 x 36 mm (250 g), taken by its top edge:
-    the thumb pad on the near cover, the four finger pads on the far one (box axes: x through
-    the covers, y across the spine, z up the page).
+    Extension grasp: a hardback, 100 mm tall, 120 mm wide, 36 mm thick (300 g, paper's
+    0.7 g/cm3), taken by its top edge: the thumb pad on the near cover, the four finger pads on
+    the far one (box axes: x through the covers, y across the spine, z up the page). The finger
+    pads span 60-70 mm of the cover and the thumb opposes the index: on an 80 mm book the index
+    lay 6-12 mm from the side edge, and a wrist 5 mm and 10 degrees off put the index or the
+    thumb past it (9 of 20 perturbed failures; perturbed extension 20 -> 27 of 40 at 120 mm).
   -->
   <default>
     <default class="object">
