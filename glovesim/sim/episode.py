@@ -477,8 +477,9 @@ class Episode(EpisodeMeasures):
             self._preshape()
         if squeeze and self.reach is not None:
             self.reach.update(
-                self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s
-            )
+                self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s,
+                closing=self._closing_apertures(),
+            )  # fmt: skip
         regrasp = self.grip.regrasps and squeeze
         # (A wrap presses along its digits' flexion: it needs no press directions.)
         due = not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0
@@ -533,6 +534,17 @@ class Episode(EpisodeMeasures):
             )
         if self._snapshot.force.get("thumb", 0.0) < TOUCH_N:
             self.grip.open_aperture(self._aperture, min(share, 1.0))
+
+    def _closing_apertures(self) -> tuple[str, ...]:
+        """The pre-shaped digits still on the open side of the glove's posture (their offset
+        against the aperture's direction): they close on their own; the arm waits for them."""
+        if self._aperture is None or self.grip is None:
+            return ()
+        return tuple(
+            digit
+            for digit, direction in self._aperture.items()
+            if float(self.grip.offset_deg @ direction) < 0.0
+        )
 
     def touches_object(self) -> bool:
         """The hand touched the object at the last tick: its normal forces on it (digits and

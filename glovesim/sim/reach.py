@@ -68,9 +68,13 @@ class ReachCorrection:
         data: mujoco.MjData,
         force: Mapping[str, float],
         object_geoms: np.ndarray,
+        closing: Sequence[str] = (),
     ) -> np.ndarray:
         """The unit-mean direction toward the missing digits' nearest object points; zero when
-        no digit touches or none misses."""
+        no digit touches or none misses. `closing`: digits still closing from an opened
+        aperture (a pre-shaped thumb): not missing yet, and nothing moves while they close."""
+        if any(force.get(f, 0.0) < TOUCH_N for f in closing):
+            return np.zeros(3)
         missing = [f for f in self.fingers if force.get(f, 0.0) < TOUCH_N]
         if not missing or len(missing) == len(self.fingers):
             return np.zeros(3)
@@ -95,11 +99,12 @@ class ReachCorrection:
         force: Mapping[str, float],
         object_geoms: np.ndarray,
         dt: float,
+        closing: Sequence[str] = (),
     ) -> None:
         """One tick: the correction moves `rate_m_s * dt` along `direction`, within max_m."""
         if self.rate_m_s <= 0.0 or self.max_m <= 0.0:
             return
-        move = self.direction(model, data, force, object_geoms)
+        move = self.direction(model, data, force, object_geoms, closing)
         if not np.any(move):
             return
         shifted = self.shift_m + self.rate_m_s * dt * move
