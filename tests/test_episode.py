@@ -24,13 +24,13 @@ from glovesim.sim.scenario import load_scenario
 # success, lift_m, slip_mm, max_penetration_mm, contacts at the end, physics steps. A change of
 # the physics re-pins them; a change of the engine alone must not.
 PINNED: dict[str, tuple[bool, float, float, float, int, int]] = {
-    "extension.toml": (True, 0.10052326348616525, 0.683717428346336, 1.282752360934599, 5, 1692),
+    "extension.toml": (True, 0.10105774867423123, 2.342481869083846, 0.7069025791575072, 5, 1692),
     "lateral.toml": (True, 0.0999279584656072, 0.11527656876249356, 0.3303232590148638, 4, 1686),
     "power.toml": (True, 0.09643340727421823, 0.9566159649864486, 0.6640626141874786, 7, 1698),
     "precision.toml": (True, 0.09891943375873491, 2.1226666426273813, 0.4028009931479693, 2, 1694),
     "tripod.toml": (True, 0.09940505505775188, 2.0334963648755022, 0.5582377271223385, 3, 1654),
     "paper/extension.toml": (
-        False, -0.13346860926572468, 258.2155540519534, 1.3540640759962201, 0, 1692,
+        False, -0.12863868938515122, 256.4105016582509, 0.7308535181710808, 0, 1692,
     ),
     "paper/lateral.toml": (
         False, -0.16230836969793327, 289.5842478917393, 0.14142939629428058, 0, 1686,

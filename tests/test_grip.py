@@ -175,9 +175,7 @@ def test_the_lateral_index_presses_with_its_side_along_its_abduction() -> None:
     assert pinch.offset_deg[flexion] == pytest.approx([4.0] * 3)
 
 
-def test_the_thumb_opens_its_aperture_before_a_descending_reach_and_closes_in_the_squeeze() -> (
-    None
-):
+def test_the_thumb_opens_its_aperture_before_a_descending_reach_and_closes_in_the_squeeze() -> None:
     import dataclasses
 
     from glovesim.sim.episode import PRESHAPE_LEAD_S

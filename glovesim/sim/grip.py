@@ -394,9 +394,7 @@ def aperture_directions(
     largest entry is 1. Unlike `press_directions` it does not depend on where the object is:
     a thumb above a book's top edge still opens away from the fingers, not upward."""
     jac = np.zeros((3, model.nv))
-    centre = np.mean(
-        [data.geom_xpos[model.geom(f"{f}_distal").id] for f in opposing], axis=0
-    )
+    centre = np.mean([data.geom_xpos[model.geom(f"{f}_distal").id] for f in opposing], axis=0)
     out: dict[str, np.ndarray] = {}
     for digit in digits:
         pad = model.geom(f"{digit}_distal").id
