@@ -479,6 +479,7 @@ class Episode(EpisodeMeasures):
             self.reach.update(
                 self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s,
                 closing=self._closing_apertures(),
+                self_force=self._snapshot.self_force,
             )  # fmt: skip
         regrasp = self.grip.regrasps and squeeze
         # (A wrap presses along its digits' flexion: it needs no press directions.)

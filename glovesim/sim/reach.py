@@ -18,7 +18,10 @@ the unit vectors from each missing pad to the object's nearest point) at `rate_m
 correction within `max_m` of where the script puts it. The touching digits keep their force
 through the grip loop as the hand moves. The correction stays for the rest of the episode (the
 lift carries the hand from where it ended); it stops when every working digit touches, and it
-never starts without a touch (a hand far from the object is not pulled onto it).
+never starts without a touch (a hand far from the object is not pulled onto it), except when
+the digits have closed on each other beside the object: a pinch closed on air, whose pads
+feel each other and nothing else, moves toward the object the same way (the mean of all the
+working digits' directions) until one of them touches it.
 
 Measured on reference runs with `--perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,friction=0.5:1`
 (20 subjects x seeds 1,2; docs/hand-model.md): precision 26 -> 37 of 40 and tripod 22 -> 35
@@ -69,6 +72,7 @@ class ReachCorrection:
         force: Mapping[str, float],
         object_geoms: np.ndarray,
         closing: Sequence[str] = (),
+        self_force: Mapping[str, float] | None = None,
     ) -> np.ndarray:
         """The unit-mean direction toward the missing digits' nearest object points; zero when
         no digit touches or none misses. `closing`: digits still closing from an opened
@@ -76,8 +80,14 @@ class ReachCorrection:
         if any(force.get(f, 0.0) < TOUCH_N for f in closing):
             return np.zeros(3)
         missing = [f for f in self.fingers if force.get(f, 0.0) < TOUCH_N]
-        if not missing or len(missing) == len(self.fingers):
+        if not missing:
             return np.zeros(3)
+        if len(missing) == len(self.fingers):
+            # Nothing touches the object: the hand moves only when its digits have closed on
+            # each other beside it (a pinch closed on air: the pads feel each other, not it).
+            pressing = [f for f in self.fingers if (self_force or {}).get(f, 0.0) >= TOUCH_N]
+            if len(pressing) < 2:
+                return np.zeros(3)
         move = np.zeros(3)
         for finger in missing:
             pad = self._pads.get(finger)
@@ -100,11 +110,12 @@ class ReachCorrection:
         object_geoms: np.ndarray,
         dt: float,
         closing: Sequence[str] = (),
+        self_force: Mapping[str, float] | None = None,
     ) -> None:
         """One tick: the correction moves `rate_m_s * dt` along `direction`, within max_m."""
         if self.rate_m_s <= 0.0 or self.max_m <= 0.0:
             return
-        move = self.direction(model, data, force, object_geoms, closing)
+        move = self.direction(model, data, force, object_geoms, closing, self_force)
         if not np.any(move):
             return
         shifted = self.shift_m + self.rate_m_s * dt * move
