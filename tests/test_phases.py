@@ -3,6 +3,7 @@ is minimum-jerk, and teleoperation's one phase never ends."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -16,6 +17,7 @@ from glovesim.sim.phases import (
     PHASES,
     WRAP_REACH_ON_M,
     grasp_phases,
+    lagging_frame,
     live_phases,
     minimum_jerk,
 )
@@ -49,6 +51,8 @@ def test_the_grasp_schedule_follows_the_scenario() -> None:
     assert by_name["release"].drive is not None and by_name["disturb"].enter is not None
     assert by_name["release"].enter is not None and by_name["lift"].enter is not None
     assert all(p.frame is not None for p in phases)
+    # Without a thumb lag the thumb follows the fingers' frame.
+    assert timing.thumb_lag_s == 0.0 and all(p.thumb_frame is None for p in phases)
 
 
 def test_minimum_jerk_goes_from_rest_to_rest() -> None:
@@ -116,3 +120,49 @@ def test_a_wraps_reach_that_arrives_untouched_carries_on_along_the_palms_normal(
         assert -1e-12 <= along <= WRAP_REACH_ON_M + 1e-12
         assert np.array_equal(episode.mocap_start, episode.data.mocap_pos[episode.mocap])
     assert along > 0.01
+
+
+def test_a_lagging_thumb_waits_then_catches_up_with_the_glove(wrap_setup) -> None:
+    episode = Episode(wrap_setup, log_fps=None)
+    close_s = episode.close_s
+    frame_t = episode.frame_t
+    start = episode.phase_start("close")
+    rule = lagging_frame(0.5, close_s)
+    # It holds the glove's first frame for the lag, then runs through every frame at up to
+    # twice the glove's pace and is at the glove's last frame when the close ends.
+    assert rule(episode, start) == 0 and rule(episode, start + 0.49) == 0
+    frames = [rule(episode, start + k * 0.01) for k in range(round(close_s / 0.01) + 1)]
+    assert all(b >= a for a, b in itertools.pairwise(frames))
+    assert frames[-1] == len(frame_t) - 1
+    glove_t = frame_t[frames]
+    assert np.all(np.diff(glove_t) <= 2 * 0.01 * close_s / (close_s - 0.5) + 1e-9)
+    # A lag longer than half the close is held to half of it.
+    assert lagging_frame(10.0, close_s)(episode, start + 0.5 * close_s - 0.01) == 0
+    assert lagging_frame(10.0, close_s)(episode, start + close_s) == len(frame_t) - 1
+
+
+def test_the_power_grasps_thumb_closes_after_the_fingers(wrap_setup) -> None:
+    scenario = wrap_setup.scenario
+    assert scenario.phases.thumb_lag_s == pytest.approx(0.5)
+    episode = Episode(wrap_setup, log_fps=None)
+    by_name = {p.name: p for p in episode.phases}
+    assert by_name["close"].thumb_frame is not None
+    assert all(p.thumb_frame is None for p in episode.phases if p.name != "close")
+    # A quarter of a second into the close the fingers follow the glove, the thumb still
+    # holds its first posture; at the end of the close both are at the glove's last frame.
+    start = episode.phase_start("close")
+    t = start + 0.25
+    scripted = episode.scripted_targets(t=t)
+    glove = episode.targets
+    due = by_name["close"].frame(episode, t)
+    assert due > 0
+    assert np.allclose(scripted[4:], glove[due][4:])
+    assert np.allclose(scripted[:4], glove[0][:4])
+    end = start + episode.close_s - 1e-6
+    assert np.allclose(episode.scripted_targets(t=end), glove[-1])
+    # Without the lag (the same setup), the thumb moves with the fingers.
+    plain = dataclasses.replace(
+        scenario, phases=dataclasses.replace(scenario.phases, thumb_lag_s=0.0)
+    )
+    unlagged = Episode(dataclasses.replace(wrap_setup, scenario=plain), log_fps=None)
+    assert np.allclose(unlagged.scripted_targets(t=t), glove[due])

@@ -40,6 +40,7 @@ def test_defaults_fill_optional_sections() -> None:
         del payload[key]
     scenario = parse_scenario(payload, "x.toml")
     assert scenario.phases.hold_s == 2.0
+    assert scenario.phases.thumb_lag_s == 0.0  # the thumb follows the glove in time
     assert set(scenario.squeeze.degrees) == {"thumb", "index", "middle", "ring", "little"}
     del payload["physics"]
     scenario = parse_scenario(payload, "x.toml")
@@ -90,6 +91,8 @@ _DELETE = object()
         (("source", "posture"), "limp", r"\[source\]\.posture: 'limp' is not one of"),
         (("phases", "lift_s"), 0, r"\[phases\]\.lift_s: must be positive"),
         (("phases", "hold_s"), -1, r"\[phases\]\.hold_s: must be at least 0"),
+        (("phases", "thumb_lag_s"), -0.1, r"\[phases\]\.thumb_lag_s: must be at least 0"),
+        (("phases", "thumb_lag_s"), 9, r"\[phases\]\.thumb_lag_s: must be at most"),
         (("squeeze", "index"), "a lot", r"\[squeeze\]\.index: expected a number"),
         (("squeeze", "pinky"), 5, r"\[squeeze\]\.pinky: unknown field"),
         (("success", "max_slip_mm"), float("nan"), r"\[success\]\.max_slip_mm: expected a finite"),

@@ -73,6 +73,8 @@ _PHASE_EPS = 1e-9
 # The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
 _PRESS_DIRECTION_TICKS = 5
 _HAND_ROOT = "palm"
+# The thumb's joints (JOINT_NAMES order): what a phase's thumb_frame rule drives.
+_THUMB_JOINTS = np.array([i for i, name in enumerate(JOINT_NAMES) if name.startswith("thumb_")])
 
 
 @dataclass
@@ -424,6 +426,9 @@ class Episode(EpisodeMeasures):
         if phase.frame is None:
             return self.command.copy()
         base = rows[phase.frame(self, t)]
+        if phase.thumb_frame is not None:
+            base = base.copy()
+            base[_THUMB_JOINTS] = rows[phase.thumb_frame(self, t)][_THUMB_JOINTS]
         if self.grip is not None:
             return base + self.grip.offset_deg
         if phase.squeeze is None:

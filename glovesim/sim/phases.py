@@ -12,7 +12,10 @@ does to the world each tick (the wrist, the support, forces) and once when it be
            [hand].approach the wrist starts that far short and arrives during its last
            approach_s (a hand that reaches while it shapes the grasp); a wrap's reach (during
            the settle) is finished by touch: it stops at the first touch, or carries on along
-           the palm's normal during the close until one (`_wrap_reach`)
+           the palm's normal during the close until one (`_wrap_reach`); with [phases]
+           thumb_lag_s the thumb's close starts that much later and catches up with the
+           fingers by the end of the close (`lagging_frame`: a wrap's fingers enclose the can
+           before the thumb comes round it)
   squeeze  the grip force loop (glovesim.sim.grip) presses each working finger onto the
            object with its target force (or, [grip] mode = "squeeze", the scenario's fixed
            squeeze offsets ramp in on the flexion targets)
@@ -52,6 +55,7 @@ __all__ = [
     "WRAP_REACH_ON_M_S",
     "Phase",
     "grasp_phases",
+    "lagging_frame",
     "live_phases",
     "minimum_jerk",
 ]
@@ -97,7 +101,9 @@ class Phase:
         adds none.
     drive: what the phase does to the world each tick besides the fingers (the wrist's mocap
         body, forces), before the physics steps.
-    enter: once, at the first tick of the phase (or when a tick passes it)."""
+    enter: once, at the first tick of the phase (or when a tick passes it).
+    thumb_frame: the frame the thumb's four joints follow instead of `frame`'s (a thumb that
+        closes after the fingers: `lagging_frame`); None: the same frame as the fingers."""
 
     name: str
     duration_s: float
@@ -105,6 +111,7 @@ class Phase:
     squeeze: ShareRule | None = None
     drive: DriveRule | None = None
     enter: EnterRule | None = None
+    thumb_frame: FrameRule | None = None
 
 
 def _first_frame(episode: Episode, t: float) -> int:
@@ -116,6 +123,29 @@ def _glove_frame(episode: Episode, t: float) -> int:
     tc = t - episode.phase_start("close")
     due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
     return max(due, 0)
+
+
+def lagging_frame(lag_s: float, close_s: float) -> FrameRule:
+    """A close's frame rule for a digit that starts lag_s after the glove and catches up with
+    it at the end of the close: at close time tc it follows the glove frame due at
+    max(tc - lag, 0) x close_s / (close_s - lag), so it waits lag_s at the glove's first
+    posture and then makes the whole glove motion in the rest of the close (the lag is at most
+    half the close: the digit moves at most twice the glove's speed).
+
+    Measured on the power grasp (thumb_lag_s = 0.5, reference runs, 20 subjects;
+    docs/hand-model.md): a thumb that closes with the fingers meets the free-standing can
+    first, or at once with them, and its push (toward the fingers, opposite their hooked
+    tips) tips or squeezes it out of the closing hand, the more so the lower the can's
+    friction; closing it last, the fingers have the can against the palm when it arrives."""
+    lag = min(max(lag_s, 0.0), 0.5 * close_s)
+
+    def frame(episode: Episode, t: float) -> int:
+        tc = t - episode.phase_start("close")
+        glove_t = max(tc - lag, 0.0) * close_s / (close_s - lag) if close_s > 0 else tc
+        due = int(np.searchsorted(episode.frame_t, glove_t, side="right")) - 1
+        return max(due, 0)
+
+    return frame
 
 
 def _last_frame(episode: Episode, t: float) -> int:
@@ -246,9 +276,10 @@ def grasp_phases(scenario: Scenario, close_s: float) -> tuple[Phase, ...]:
     """The scripted grasp of a scenario (PHASES); the close lasts `close_s` (the glove trial)."""
     timing = scenario.phases
     held = {"frame": _last_frame, "squeeze": _squeezed}
+    thumb = lagging_frame(timing.thumb_lag_s, close_s) if timing.thumb_lag_s > 0 else None
     return (
         Phase("settle", timing.settle_s, frame=_first_frame, drive=_reach),
-        Phase("close", close_s, frame=_glove_frame, drive=_reach),
+        Phase("close", close_s, frame=_glove_frame, drive=_reach, thumb_frame=thumb),
         Phase("squeeze", timing.squeeze_s, _last_frame, _squeeze_ramp, drive=_at_approach_pose),
         Phase("release", timing.release_s, **held, drive=_hand_over, enter=_start_release),
         Phase("lift", timing.lift_s, **held, drive=_lift, enter=_start_lift),

@@ -136,7 +136,9 @@ class EstimatorSection:
 
 @dataclass(frozen=True)
 class PhaseSection:
-    """Timings, s (the closing phase lasts as long as the glove signal)."""
+    """Timings, s (the closing phase lasts as long as the glove signal). thumb_lag_s: the
+    thumb's close starts this much later than the fingers' and catches up with them by the end
+    of the close (glovesim.sim.phases.lagging_frame; 0: the thumb follows the glove in time)."""
 
     settle_s: float = 0.3
     squeeze_s: float = 0.3
@@ -144,6 +146,7 @@ class PhaseSection:
     lift_s: float = 1.0
     lift_m: float = 0.10
     hold_s: float = 2.0
+    thumb_lag_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -425,6 +428,7 @@ def _phases(sec: _Section) -> PhaseSection:
     }
     values["lift_s"] = sec.number("lift_s", defaults.lift_s, positive=True, high=60.0)
     values["lift_m"] = sec.number("lift_m", defaults.lift_m, low=0.0, high=1.0)
+    values["thumb_lag_s"] = sec.number("thumb_lag_s", defaults.thumb_lag_s, low=0.0, high=5.0)
     sec.finish()
     return PhaseSection(**values)
 
