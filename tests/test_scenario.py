@@ -269,3 +269,12 @@ def test_timestep_problem_is_the_one_check_of_a_physics_step() -> None:
     assert "at least" in timestep_problem(0.0001)
     assert "at most" in timestep_problem(0.01)
     assert "finite" in timestep_problem(float("nan"))
+
+
+def test_the_paper_power_grasp_closes_and_grips_as_the_reference_one() -> None:
+    # The estimator run differs from the reference run in its glove source only: same phases
+    # (the thumb closing last among them) and the same grip.
+    reference = load_scenario(SCENARIOS_DIR / "power.toml")
+    paper = load_scenario(SCENARIOS_DIR / "paper" / "power.toml")
+    assert paper.phases == reference.phases and paper.grip == reference.grip
+    assert reference.phases.thumb_lag_s == pytest.approx(0.5)
