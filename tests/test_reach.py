@@ -53,6 +53,15 @@ def test_it_moves_only_while_one_digit_touches_and_another_misses(setup) -> None
     toward = data.xpos[episode.object] - data.geom_xpos[pad]
     assert np.linalg.norm(direction) == pytest.approx(1.0)
     assert direction @ toward > 0.5 * np.linalg.norm(toward)
+    # Nothing touches the object, but thumb and index press each other beside it (a pinch
+    # closed on air): toward the object, the mean of both pads' directions; one digit pressing
+    # the hand alone is not that.
+    on_air = reach.direction(model, data, nobody, objects, self_force={"thumb": 2.0, "index": 2.0})
+    assert np.linalg.norm(on_air) > 0.5 and on_air @ toward > 0.0
+    lone = reach.direction(model, data, nobody, objects, self_force={"thumb": 2.0})
+    assert not np.any(lone)
+    # A pre-shaped digit still closing is not missing yet: nothing moves.
+    assert not np.any(reach.direction(model, data, thumb_only, objects, closing=("index",)))
     for _ in range(200):
         reach.update(model, data, thumb_only, objects, 0.01)
     assert np.linalg.norm(reach.shift_m) == pytest.approx(0.02)
