@@ -104,6 +104,8 @@ _DELETE = object()
         (("hand", "approach_s"), -1, r"\[hand\]\.approach_s: must be at least 0"),
         (("grip", "reach_rate_mm_s"), -5, r"\[grip\]\.reach_rate_mm_s: must be at least 0"),
         (("grip", "reach_max_mm"), 80, r"\[grip\]\.reach_max_mm: must be at most"),
+        (("grip", "preshape_deg"), 45, r"\[grip\]\.preshape_deg: must be at most"),
+        (("grip", "preshape_deg"), -1, r"\[grip\]\.preshape_deg: must be at least 0"),
     ],
 )
 def test_malformed_fields_are_named(path, value, expected) -> None:
