@@ -35,13 +35,9 @@ import mujoco
 import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
+from glovesim.sim.aperture import Preshape
 from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
-from glovesim.sim.grip import (
-    GripController,
-    aperture_directions,
-    opposition_slides,
-    press_directions,
-)
+from glovesim.sim.grip import GripController, opposition_slides, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
     NOMINAL_HAND_LENGTH_M,
@@ -77,8 +73,6 @@ INITIAL_OVERLAP_M = 0.001
 _PHASE_EPS = 1e-9
 # The grip loop's press directions change slowly: refreshed every this many ticks (50 ms).
 _PRESS_DIRECTION_TICKS = 5
-# The grip opens (GripSettings.preshape_deg) over this long before a descending reach starts.
-PRESHAPE_LEAD_S = 0.3
 _HAND_ROOT = "palm"
 # The thumb's joints (JOINT_NAMES order): what a phase's thumb_frame rule drives.
 _THUMB_JOINTS = np.array([i for i, name in enumerate(JOINT_NAMES) if name.startswith("thumb_")])
@@ -289,6 +283,16 @@ class Episode(EpisodeMeasures):
                 rate_m_s=scenario.grip.reach_rate_mm_s / 1000.0,
                 max_m=scenario.grip.reach_max_mm / 1000.0,
             )
+        # A descending reach's pre-shaped thumb (glovesim.sim.aperture).
+        self.preshape: Preshape | None = None
+        if (
+            self.grip is not None
+            and self.grip.settings.preshape_deg > 0.0
+            and self.reaching
+            and not setup.reach_before_close
+            and "thumb" in self.grip.fingers
+        ):
+            self.preshape = Preshape(self.grip)
         self.reset()
 
     # --- state --------------------------------------------------------------------------------
@@ -377,7 +381,8 @@ class Episode(EpisodeMeasures):
         if self.grip is not None:
             self.grip.reset()
         self._press = {}
-        self._aperture: dict[str, np.ndarray] | None = None
+        if self.preshape is not None:
+            self.preshape.reset()
         self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         if self.reach is not None:
             self.reach.reset()
@@ -478,12 +483,15 @@ class Episode(EpisodeMeasures):
         # opposition (glovesim.sim.grip.opposition_slides) and the arm brings the hand to the
         # digits that miss it (glovesim.sim.reach); after it, the digits only press.
         squeeze = phase.name == "squeeze"
-        if phase.name == "close":
-            self._preshape()
+        if phase.name == "close" and self.preshape is not None:
+            self.preshape.update(
+                self.model, self.data, self._snapshot.force, self.time_s,
+                self.phase_start("squeeze") - self.approach_s, self._joint_dofs,
+            )  # fmt: skip
         if squeeze and self.reach is not None:
             self.reach.update(
                 self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s,
-                closing=self._closing_apertures(),
+                closing=self.preshape.closing() if self.preshape is not None else (),
                 self_force=self._snapshot.self_force,
             )  # fmt: skip
         regrasp = self.grip.regrasps and squeeze
@@ -513,43 +521,6 @@ class Episode(EpisodeMeasures):
             squeezing=phase.squeeze is not None,
             self_force=self._snapshot.self_force,
             slides=self._slides if regrasp else None,
-        )
-
-    def _preshape(self) -> None:
-        """The grip's aperture while a descending reach brings the hand down onto the object:
-        the thumb opens preshape_deg past the glove's posture, away from the other digits of the
-        grasp, over the PRESHAPE_LEAD_S before the descent, and stays open until the squeeze,
-        where the loop closes it onto the object. People open their grip wider than the object
-        while they reach for it and close it as the hand arrives (Jeannerod, "The timing of
-        natural prehension movements", J. Mot. Behav. 16, 1984: a peak aperture some 20-30 mm
-        past the object's size): a thumb already at its grasp posture over a book's near cover
-        lands on its top edge when the wrist is a few millimetres or degrees off."""
-        assert self.grip is not None
-        if self.grip.settings.preshape_deg <= 0.0 or not self.reaching:
-            return
-        if self.setup.reach_before_close or "thumb" not in self.grip.fingers:
-            return
-        descent = self.phase_start("squeeze") - self.approach_s
-        share = (self.time_s - (descent - PRESHAPE_LEAD_S)) / PRESHAPE_LEAD_S
-        if share <= 0.0:
-            return
-        if self._aperture is None:
-            others = [f for f in (*self.grip.fingers, *self.grip.support) if f != "thumb"]
-            self._aperture = aperture_directions(
-                self.model, self.data, ("thumb",), others, self._joint_dofs
-            )
-        if self._snapshot.force.get("thumb", 0.0) < TOUCH_N:
-            self.grip.open_aperture(self._aperture, min(share, 1.0))
-
-    def _closing_apertures(self) -> tuple[str, ...]:
-        """The pre-shaped digits still on the open side of the glove's posture (their offset
-        against the aperture's direction): they close on their own; the arm waits for them."""
-        if self._aperture is None or self.grip is None:
-            return ()
-        return tuple(
-            digit
-            for digit, direction in self._aperture.items()
-            if float(self.grip.offset_deg @ direction) < 0.0
         )
 
     def touches_object(self) -> bool:

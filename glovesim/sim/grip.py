@@ -300,9 +300,8 @@ class GripController:
         return self.offset_deg.copy()
 
     def open_aperture(self, directions: Mapping[str, np.ndarray], share: float) -> None:
-        """Open each digit of `directions` (`aperture_directions`) to `share` (0-1) of
-        preshape_deg past the glove's posture; a digit that touches the object already is left
-        to the loop."""
+        """Set each digit of `directions` (`aperture_directions`) open by `share` (0-1) of
+        preshape_deg past the glove's posture (glovesim.sim.aperture.Preshape)."""
         for finger, direction in directions.items():
             rows = self._joints.get(finger)
             if rows is None:
