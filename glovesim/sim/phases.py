@@ -129,11 +129,16 @@ def _first_frame(episode: Episode, t: float) -> int:
     return 0
 
 
-def _glove_frame(episode: Episode, t: float) -> int:
-    """The frame due at t (zero-order hold: the latest frame whose time has come)."""
-    tc = t - episode.phase_start("close")
-    due = int(np.searchsorted(episode.frame_t, tc, side="right")) - 1
+def _frame_due(episode: Episode, glove_t: float) -> int:
+    """The frame due at glove time glove_t (zero-order hold: the latest frame whose time has
+    come)."""
+    due = int(np.searchsorted(episode.frame_t, glove_t, side="right")) - 1
     return max(due, 0)
+
+
+def _glove_frame(episode: Episode, t: float) -> int:
+    """The frame due at t, the glove's time counted from the start of the close."""
+    return _frame_due(episode, t - episode.phase_start("close"))
 
 
 def lagging_frame(lag_s: float, close_s: float) -> FrameRule:
@@ -153,8 +158,7 @@ def lagging_frame(lag_s: float, close_s: float) -> FrameRule:
     def frame(episode: Episode, t: float) -> int:
         tc = t - episode.phase_start("close")
         glove_t = max(tc - lag, 0.0) * close_s / (close_s - lag) if close_s > 0 else tc
-        due = int(np.searchsorted(episode.frame_t, glove_t, side="right")) - 1
-        return max(due, 0)
+        return _frame_due(episode, glove_t)
 
     return frame
 
