@@ -173,3 +173,31 @@ def test_the_lateral_index_presses_with_its_side_along_its_abduction() -> None:
     pinch = GripController("precision", mass_kg=0.02, friction=0.8)
     pinch.update({"thumb": 0.0, "index": 0.0}, _directions(), 0.1, squeezing=True)
     assert pinch.offset_deg[flexion] == pytest.approx([4.0] * 3)
+
+
+def test_a_touching_digit_stops_where_it_touched_during_the_close() -> None:
+    # [grip] touch_stop_deg: a touching digit's flexion targets stay at most that far past its
+    # joints, whatever the glove asks; a digit that does not touch follows the glove.
+    settings = GripSettings(touch_stop_deg=8.0, max_offset_deg=45.0)
+    grip = GripController("power", mass_kg=0.27, friction=0.8, settings=settings)
+    glove = np.full(len(JOINT_NAMES), 70.0)
+    joints = np.full(len(JOINT_NAMES), 40.0)
+    grip.stop_on_touch({"index": 1.0, "middle": 0.0}, joints, glove)
+    index = [JOINT_NAMES.index(j) for j in ("index_mcp", "index_pip", "index_dip")]
+    middle = [JOINT_NAMES.index(j) for j in ("middle_mcp", "middle_pip", "middle_dip")]
+    assert np.allclose(glove[index] + grip.offset_deg[index], joints[index] + 8.0)
+    assert np.all(grip.offset_deg[middle] == 0.0)
+    assert grip.offset_deg[JOINT_NAMES.index("index_abd")] == 0.0
+    # A glove target already short of the stop is left alone (the stop only holds back).
+    grip.reset()
+    grip.stop_on_touch({"index": 1.0}, joints, np.full(len(JOINT_NAMES), 45.0))
+    assert np.all(grip.offset_deg == 0.0)
+    # Far from the joints, the hold-back is bounded by max_offset_deg.
+    grip.stop_on_touch({"index": 1.0}, np.zeros(len(JOINT_NAMES)), np.full(len(JOINT_NAMES), 90.0))
+    assert np.allclose(grip.offset_deg[index], -45.0)
+
+
+def test_the_power_scenarios_stop_their_digits_on_touch() -> None:
+    for name in ("power.toml", "paper/power.toml"):
+        assert load_scenario(SCENARIOS_DIR / name).grip.touch_stop_deg > 0.0
+    assert load_scenario(SCENARIOS_DIR / "tripod.toml").grip.touch_stop_deg == 0.0

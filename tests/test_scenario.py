@@ -106,6 +106,8 @@ _DELETE = object()
         (("grip", "reach_max_mm"), 80, r"\[grip\]\.reach_max_mm: must be at most"),
         (("grip", "preshape_deg"), 45, r"\[grip\]\.preshape_deg: must be at most"),
         (("grip", "preshape_deg"), -1, r"\[grip\]\.preshape_deg: must be at least 0"),
+        (("grip", "touch_stop_deg"), 50, r"\[grip\]\.touch_stop_deg: must be at most"),
+        (("grip", "touch_stop_deg"), -1, r"\[grip\]\.touch_stop_deg: must be at least 0"),
     ],
 )
 def test_malformed_fields_are_named(path, value, expected) -> None:

@@ -522,6 +522,11 @@ class Episode(EpisodeMeasures):
             self_force=self._snapshot.self_force,
             slides=self._slides if regrasp else None,
         )
+        if phase.name == "close" and self.grip.settings.touch_stop_deg > 0.0:
+            # The glove's targets the offsets ride on (the script adds the offsets to them).
+            glove = self._script(phase, self.time_s, self.targets) - self.grip.offset_deg
+            joints = np.degrees(self.data.qpos[self.joint_qpos])
+            self.grip.stop_on_touch(self._snapshot.force, joints, glove)
 
     def touches_object(self) -> bool:
         """The hand touched the object at the last tick: its normal forces on it (digits and

@@ -76,6 +76,7 @@ import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, abduction_joint, flexion_joints
 from glovesim.sim.contacts import nearest_object_point, outward_normal
+from glovesim.sim.reach import TOUCH_N
 
 __all__ = [
     "FLEXION_PRESS",
@@ -156,7 +157,11 @@ class GripSettings:
     misalignment (the sine of the angle its normal is off). reach_rate_mm_s, reach_max_mm:
     the arm's correction of the reach on touch during the squeeze (glovesim.sim.reach: how fast
     the wrist moves toward the digits that miss the object, and how far at most; 0 keeps the
-    wrist where the script puts it, the behaviour before glovesim 0.4). mode: GRIP_MODES."""
+    wrist where the script puts it, the behaviour before glovesim 0.4). preshape_deg: the
+    thumb's opening before a descending reach (glovesim.sim.aperture). touch_stop_deg: during
+    the close, a working digit that touches the object holds its flexion targets at most this
+    far past where its joints are (`stop_on_touch`; 0: off, the glove drives it on). mode:
+    GRIP_MODES."""
 
     mode: str = "force"
     safety_margin: float = 2.0
@@ -168,6 +173,7 @@ class GripSettings:
     reach_rate_mm_s: float = 40.0
     reach_max_mm: float = 20.0
     preshape_deg: float = 0.0
+    touch_stop_deg: float = 0.0
 
 
 class GripController:
@@ -212,6 +218,9 @@ class GripController:
         self._joints = {
             f: np.array([JOINT_NAMES.index(j) for j in (*flexion_joints(f), abduction_joint(f))])
             for f in (*self.fingers, *self.support)
+        }
+        self._flexion_rows = {
+            f: np.array([JOINT_NAMES.index(j) for j in flexion_joints(f)]) for f in self.fingers
         }
         # A wrap's press directions: each digit's flexion joints, whatever the posture.
         self._flexion: dict[str, np.ndarray] | None = None
@@ -298,6 +307,21 @@ class GripController:
             if squeezing and finger in directions and _pressing(force, self_force, finger) <= 0:
                 self._advance(finger, s.close_rate_deg_s * dt, directions[finger])
         return self.offset_deg.copy()
+
+    def stop_on_touch(
+        self, force: Mapping[str, float], joint_deg: np.ndarray, glove_deg: np.ndarray
+    ) -> None:
+        """During the close: each working digit that touches the object (TOUCH_N) holds its
+        flexion targets at most touch_stop_deg past its joints' angles now (joint_deg, degrees,
+        JOINT_NAMES order; glove_deg: the glove's targets the offsets are added to)."""
+        lead = self.settings.touch_stop_deg
+        bound = self.settings.max_offset_deg
+        for finger in self.fingers:
+            if float(force.get(finger, 0.0)) < TOUCH_N:
+                continue
+            rows = self._flexion_rows[finger]
+            stop = joint_deg[rows] + lead - glove_deg[rows]
+            self.offset_deg[rows] = np.clip(np.minimum(self.offset_deg[rows], stop), -bound, bound)
 
     def open_aperture(self, directions: Mapping[str, np.ndarray], share: float) -> None:
         """Set each digit of `directions` (`aperture_directions`) open by `share` (0-1) of

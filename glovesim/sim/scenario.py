@@ -479,6 +479,7 @@ def _grip(sec: _Section) -> GripSection:
         reach_rate_mm_s=sec.number("reach_rate_mm_s", d.reach_rate_mm_s, low=0.0, high=500.0),
         reach_max_mm=sec.number("reach_max_mm", d.reach_max_mm, low=0.0, high=50.0),
         preshape_deg=sec.number("preshape_deg", d.preshape_deg, low=0.0, high=40.0),
+        touch_stop_deg=sec.number("touch_stop_deg", d.touch_stop_deg, low=0.0, high=45.0),
         fingers=fingers,
     )
     sec.finish()
