@@ -173,3 +173,40 @@ def test_the_lateral_index_presses_with_its_side_along_its_abduction() -> None:
     pinch = GripController("precision", mass_kg=0.02, friction=0.8)
     pinch.update({"thumb": 0.0, "index": 0.0}, _directions(), 0.1, squeezing=True)
     assert pinch.offset_deg[flexion] == pytest.approx([4.0] * 3)
+
+
+def test_touching_pads_stay_in_place_while_the_wrist_moves() -> None:
+    from glovesim.sim.grip import KEEP_TOUCH_GRASPS, REGRASP_GRASPS
+
+    # Only the tripod: the precision pinch measured worse with it (docs/hand-model.md).
+    assert "tripod" in KEEP_TOUCH_GRASPS and "precision" not in KEEP_TOUCH_GRASPS
+    assert KEEP_TOUCH_GRASPS <= REGRASP_GRASPS
+    assert not GripController("precision", mass_kg=0.01, friction=0.8).keeps_touch
+    episode = Episode(prepare_scenario(load_scenario(SCENARIOS_DIR / "tripod.toml")), log_fps=None)
+    assert episode.grip.keeps_touch
+    while episode.phase != "squeeze":
+        episode.tick()
+    model, data, grip = episode.model, episode.data, episode.grip
+    pads = {f: model.geom(f"{f}_distal").id for f in grip.fingers}
+    before = {f: data.geom_xpos[g].copy() for f, g in pads.items()}
+    offsets = grip.offset_deg.copy()
+    step = np.array([0.0006, -0.0003, 0.0004])  # one tick of the arm's correction, m
+    grip.keep_pads(model, data, ("thumb",), step, episode._joint_dofs)
+    # The thumb's joints alone move; the wrist's step plus their motion leaves the pad in place
+    # (to first order: the joints' motion through the pad's Jacobian cancels the step).
+    changed = np.flatnonzero(grip.offset_deg != offsets)
+    assert {JOINT_NAMES[i].split("_")[0] for i in changed} == {"thumb"}
+    qpos = data.qpos.copy()
+    data.qpos[episode.joint_qpos] += np.radians(grip.offset_deg - offsets)
+    data.qpos[episode.hand_root_qpos : episode.hand_root_qpos + 3] += step
+    mujoco.mj_kinematics(model, data)
+    assert np.linalg.norm(data.geom_xpos[pads["thumb"]] - before["thumb"]) < 0.1 * np.linalg.norm(
+        step
+    )
+    assert np.linalg.norm(data.geom_xpos[pads["index"]] - before["index"]) > 0.9 * np.linalg.norm(
+        step
+    )
+    data.qpos[:] = qpos
+    # A step far beyond the digit's reach stops at the offset bound.
+    grip.keep_pads(model, data, ("thumb",), np.array([0.5, 0.5, 0.5]), episode._joint_dofs)
+    assert np.abs(grip.offset_deg).max() <= grip.settings.max_offset_deg

@@ -489,11 +489,18 @@ class Episode(EpisodeMeasures):
                 self.phase_start("squeeze") - self.approach_s, self._joint_dofs,
             )  # fmt: skip
         if squeeze and self.reach is not None:
+            before = self.reach.shift_m.copy()
             self.reach.update(
                 self.model, self.data, self._snapshot.force, self._object_geom_ids, self.tick_s,
                 closing=self.preshape.closing() if self.preshape is not None else (),
                 self_force=self._snapshot.self_force,
             )  # fmt: skip
+            step = self.reach.shift_m - before
+            if self.grip.keeps_touch and np.any(step):
+                # The touching pads stay where they are while the wrist moves
+                # (glovesim.sim.grip.KEEP_TOUCH_GRASPS).
+                touching = [f for f in self.grip.fingers if self._snapshot.force[f] >= TOUCH_N]
+                self.grip.keep_pads(self.model, self.data, touching, step, self._joint_dofs)
         regrasp = self.grip.regrasps and squeeze
         # (A wrap presses along its digits' flexion: it needs no press directions.)
         due = not self._press or self.ticks % _PRESS_DIRECTION_TICKS == 0

@@ -39,6 +39,24 @@ with a perturbed wrist (`evaluate --perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,f
 of 40. (Slide rates 40, 80, 160 gave 19/18, 22/21, 24/21 with a cruder normal, the line to the
 capsule's centre; the normals are glovesim.sim.contacts.outward_normal's.)
 
+Touching pads kept in place while the arm corrects the reach (KEEP_TOUCH_GRASPS: the tripod).
+The arm's correction on touch (glovesim.sim.reach) moves the wrist toward the digits that miss
+the object, which drives the digits that already touch it into it: in the tripod the hand moves
+toward index and middle, and the thumb, opposite them, pressed the held ball with 3-7 N against
+its 1 N target (the loop backs off far slower than the wrist moves), pushing it about in the
+giver's hand and storing an imbalance that the release set free (the ball rolled 19-22 degrees
+or was squeezed out). A hand transported on an object it already touches keeps that contact:
+grip and transport are one coordinated movement (Jeannerod, J. Mot. Behav. 16, 1984), and
+contact is kept by touch within about 0.1 s (Johansson and Flanagan, Nat. Rev. Neurosci. 10,
+2009). So in these grasps each tick's correction of the wrist is matched by the touching
+digits: `keep_pads` moves each one's joints by the pseudo-inverse of its pad's Jacobian times
+the wrist's step backwards, so that its pad stays where it touches while the missing digits are
+brought in. Measured on reference runs with the wrist perturbed (20 subjects): tripod 35 -> 37
+of 40 on seeds 1, 2 and 32 -> 35 on seeds 3, 4 (not tuned on); unperturbed and at the 2 ms step
+40 of 40 unchanged. Not for the precision pinch: 38 -> 35 and 36 -> 32 (its thumb, often on the
+ball's top with the index missing opposite, uses up its offset bound holding still and loses
+the ball); only the component along the pad's normal kept: tripod 32 of 40.
+
 In a wrap (FLEXION_PRESS: the power grasp) the digits press along their flexion instead (every
 flexion joint of the digit equally, abduction unchanged): a finger wrapped round a can curls
 further round it, as a hand's wrap tightens. Pressing a hooked fingertip straight toward the
@@ -81,6 +99,7 @@ __all__ = [
     "FLEXION_PRESS",
     "GRIP_FINGERS",
     "GRIP_MODES",
+    "KEEP_TOUCH_GRASPS",
     "REGRASP_GRASPS",
     "SIDE_PRESS",
     "SUPPORT_FINGERS",
@@ -128,6 +147,9 @@ SLIDE_DEADBAND = 0.1
 # key or a book a pad's normal is the face's wherever it slides, and sliding only moved the
 # pinch off its balance (lateral 35 and extension 38 of 40 with it, 37 and 40 without).
 REGRASP_GRASPS: frozenset[str] = frozenset({"precision", "tripod"})
+# The grasps whose touching pads stay in place while the arm corrects the reach on touch
+# (`GripController.keep_pads`; measured in the module docstring).
+KEEP_TOUCH_GRASPS: frozenset[str] = frozenset({"tripod"})
 
 # Grasps whose digits press along their own flexion (a wrap curls round the object) instead of
 # straight toward the object's nearest point (`press_directions`, for pads opposing each other).
@@ -195,6 +217,8 @@ class GripController:
         self.regrasps = (
             grasp in REGRASP_GRASPS and "thumb" in self.fingers and len(self.fingers) > 1
         )
+        # Touching pads stay in place while the arm corrects the reach (KEEP_TOUCH_GRASPS).
+        self.keeps_touch = grasp in KEEP_TOUCH_GRASPS
         slip_limit = mass_kg * gravity / max(friction, 1e-3)
         self.total_target_n = self.settings.safety_margin * slip_limit
         shares = self._shares(grasp)
@@ -298,6 +322,31 @@ class GripController:
             if squeezing and finger in directions and _pressing(force, self_force, finger) <= 0:
                 self._advance(finger, s.close_rate_deg_s * dt, directions[finger])
         return self.offset_deg.copy()
+
+    def keep_pads(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        fingers: Sequence[str],
+        wrist_step_m: np.ndarray,
+        joint_dofs: np.ndarray,
+    ) -> None:
+        """Move each of `fingers` (the touching ones) so that its pad stays where it is while
+        the wrist moves by `wrist_step_m` (world, m): its four joints' offsets change by the
+        pseudo-inverse of the pad centre's Jacobian times -wrist_step_m, each within
+        max_offset_deg (KEEP_TOUCH_GRASPS)."""
+        jac = np.zeros((3, model.nv))
+        step = -np.asarray(wrist_step_m, dtype=float)
+        bound = self.settings.max_offset_deg
+        for finger in fingers:
+            rows = self._joints.get(finger)
+            if rows is None:
+                continue
+            pad = model.geom(f"{finger}_distal").id
+            mujoco.mj_jac(model, data, jac, None, data.geom_xpos[pad], int(model.geom_bodyid[pad]))
+            motion = np.linalg.pinv(jac[:, joint_dofs[rows]], rcond=1e-3) @ step
+            moved = self.offset_deg[rows] + np.degrees(motion)
+            self.offset_deg[rows] = np.clip(moved, -bound, bound)
 
     def open_aperture(self, directions: Mapping[str, np.ndarray], share: float) -> None:
         """Set each digit of `directions` (`aperture_directions`) open by `share` (0-1) of
