@@ -435,13 +435,19 @@ class Episode(EpisodeMeasures):
             phase = self.phases[self._phase_index_at(t, 0)]
         return self._script(phase, t, self.targets if targets is None else targets)
 
-    def _script(self, phase: Phase, t: float, rows: np.ndarray) -> np.ndarray:
-        if phase.frame is None:
-            return self.command.copy()
+    def _glove_targets(self, phase: Phase, t: float, rows: np.ndarray) -> np.ndarray:
+        """The glove's targets a scripted phase follows at time t (its frame, the thumb's own
+        frame where it lags), before any grip offset or squeeze."""
         base = rows[phase.frame(self, t)]
         if phase.thumb_frame is not None:
             base = base.copy()
             base[_THUMB_JOINTS] = rows[phase.thumb_frame(self, t)][_THUMB_JOINTS]
+        return base
+
+    def _script(self, phase: Phase, t: float, rows: np.ndarray) -> np.ndarray:
+        if phase.frame is None:
+            return self.command.copy()
+        base = self._glove_targets(phase, t, rows)
         if self.grip is not None:
             return base + self.grip.offset_deg
         if phase.squeeze is None:
@@ -530,8 +536,7 @@ class Episode(EpisodeMeasures):
             slides=self._slides if regrasp else None,
         )
         if phase.name == "close" and self.grip.settings.touch_stop_deg > 0.0:
-            # The glove's targets the offsets ride on (the script adds the offsets to them).
-            glove = self._script(phase, self.time_s, self.targets) - self.grip.offset_deg
+            glove = self._glove_targets(phase, self.time_s, self.targets)
             joints = np.degrees(self.data.qpos[self.joint_qpos])
             self.grip.stop_on_touch(self._snapshot.force, joints, glove)
 

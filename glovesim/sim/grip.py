@@ -252,7 +252,7 @@ class GripController:
             self._flexion = {}
             for f in self.fingers:
                 direction = np.zeros(len(JOINT_NAMES))
-                direction[[JOINT_NAMES.index(j) for j in flexion_joints(f)]] = 1.0
+                direction[self._flexion_rows[f]] = 1.0
                 self._flexion[f] = direction
 
         # Fingers pressing with their side (SIDE_PRESS): their abduction joint's row.
