@@ -43,6 +43,7 @@ def test_the_spec_parses_and_prints_back() -> None:
         ("friction=nan", "friction"),
         ("friction", "friction"),
         ("mass=1,mass=2", "mass"),
+        ("wrist_shape=sphere", "wrist_shape"),
     ],
 )
 def test_a_malformed_spec_names_its_key(text: str, key: str) -> None:
@@ -67,6 +68,32 @@ def test_draws_stay_within_the_spec_and_repeat_with_the_seed() -> None:
     assert only_mass.mass_scale == spec.draw(np.random.default_rng(7)).mass_scale
     assert only_mass.wrist_offset_mm == (0.0, 0.0, 0.0)
     assert list(draws[0].columns()) == list(PERTURBATION_COLUMNS)
+
+
+def test_a_ball_bounds_the_wrist_error_in_length_and_angle() -> None:
+    import mujoco
+
+    ball = PerturbationSpec.parse(FULL + ",wrist_shape=ball")
+    assert ball.wrist_shape == "ball" and PerturbationSpec.parse(ball.text()) == ball
+    box = PerturbationSpec.parse(FULL)
+    draws = [ball.draw(np.random.default_rng(seed)) for seed in range(300)]
+    lengths = np.array([np.linalg.norm(d.wrist_offset_mm) for d in draws])
+    angles = []
+    for d in draws:
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.radians(d.wrist_rotation_deg), "XYZ")
+        angles.append(2.0 * np.degrees(np.arccos(min(1.0, abs(quat[0])))))
+    # Within the ball (up to the 4-decimal rounding), and filling it: a box's corners reach
+    # sqrt(3) times as far.
+    assert lengths.max() <= 5.0 + 1e-3 and lengths.max() > 4.7
+    assert max(angles) <= 10.0 + 1e-2 and max(angles) > 9.5
+    # The uniform ball: half its volume lies beyond 0.79 of its radius.
+    assert 0.7 < np.median(lengths) / 5.0 < 0.88
+    assert ball.draw(np.random.default_rng(7)) == ball.draw(np.random.default_rng(7))
+    # The object's draws are the box's.
+    same = ball.draw(np.random.default_rng(7)), box.draw(np.random.default_rng(7))
+    assert same[0].mass_scale == same[1].mass_scale
+    assert same[0].friction_scale == same[1].friction_scale
 
 
 def test_a_perturbation_moves_the_wrist_and_changes_the_object() -> None:

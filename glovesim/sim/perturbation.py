@@ -6,6 +6,9 @@
 
 each key optional: the wrist's position error, uniform within +-wrist_mm per world axis; its
 rotation error, uniform within +-wrist_deg per world axis (xyz Euler angles about the wrist);
+with `wrist_shape=ball` instead uniform within a ball: the position error at most wrist_mm
+long, the rotation at most wrist_deg about a random axis (its rotation vector uniform in the
+ball; `box`, per axis, is the default and what the published grids use);
 the object's mass (and inertia, as for a uniform change of density) times U(low, high); the
 object's friction coefficients (sliding, torsional, rolling) times U(low, high). A bare number
 for mass or friction is a fixed factor. `draw(rng)` turns a spec into one `Perturbation`;
@@ -54,6 +57,10 @@ _SCALE_RANGE = (0.05, 20.0)
 # Drawn values are rounded to this many decimals before they are applied, so a runs.csv row
 # states exactly what its run used.
 _DIGITS = 4
+# How the wrist's error is bounded: per world axis (a box, the default) or in length (a ball).
+# A tracker's error stated as "5 mm, 10 degrees" is often meant as the ball: per axis, the
+# box's corners reach sqrt(3) times as far (8.7 mm, 17 degrees).
+WRIST_SHAPES: tuple[str, ...] = ("box", "ball")
 
 
 class PerturbationError(GlovesimError):
@@ -153,8 +160,9 @@ class PerturbationSpec:
     wrist_deg: float = 0.0
     mass: tuple[float, float] = (1.0, 1.0)
     friction: tuple[float, float] = (1.0, 1.0)
+    wrist_shape: str = "box"
 
-    KEYS = ("wrist_mm", "wrist_deg", "mass", "friction")
+    KEYS = ("wrist_mm", "wrist_deg", "mass", "friction", "wrist_shape")
 
     @classmethod
     def parse(cls, text: str | None) -> PerturbationSpec:
@@ -177,7 +185,13 @@ class PerturbationSpec:
                 raise PerturbationError(f"--perturb {key}: missing value ({key}=...)")
             if key in values:
                 raise PerturbationError(f"--perturb {key}: given twice")
-            if key in ("wrist_mm", "wrist_deg"):
+            if key == "wrist_shape":
+                if value not in WRIST_SHAPES:
+                    raise PerturbationError(
+                        f"--perturb wrist_shape: '{value}' is not one of {', '.join(WRIST_SHAPES)}"
+                    )
+                values[key] = value
+            elif key in ("wrist_mm", "wrist_deg"):
                 bound = _MAX_WRIST_MM if key == "wrist_mm" else _MAX_WRIST_DEG
                 number = _number(key, value)
                 if not 0.0 <= number <= bound:
@@ -204,13 +218,20 @@ class PerturbationSpec:
             low, high = getattr(self, key)
             if (low, high) != (1.0, 1.0):
                 parts.append(f"{key}={low:g}:{high:g}" if low != high else f"{key}={low:g}")
+        if self.wrist_shape != "box":
+            parts.append(f"wrist_shape={self.wrist_shape}")
         return ",".join(parts)
 
     def draw(self, rng: np.random.Generator) -> Perturbation:
         """One perturbation. Always draws the same eight numbers in the same order, so a key
-        left out does not shift the others' draws."""
+        left out does not shift the others' draws (a ball draws its wrist error after them)."""
         u = rng.uniform(-1.0, 1.0, 6)
         scales = rng.uniform(0.0, 1.0, 2)
+        offset = self.wrist_mm * u[:3]
+        turn = self.wrist_deg * u[3:]
+        if self.wrist_shape == "ball":
+            offset = self.wrist_mm * _in_unit_ball(rng)
+            turn = _euler_of_rotation_vector(np.radians(self.wrist_deg) * _in_unit_ball(rng))
 
         def rounded(values: np.ndarray) -> tuple[float, ...]:
             return tuple(round(float(v), _DIGITS) + 0.0 for v in values)
@@ -220,8 +241,28 @@ class PerturbationSpec:
             return round(low + (high - low) * float(t), _DIGITS)
 
         return Perturbation(
-            wrist_offset_mm=rounded(self.wrist_mm * u[:3]),  # type: ignore[arg-type]
-            wrist_rotation_deg=rounded(self.wrist_deg * u[3:]),  # type: ignore[arg-type]
+            wrist_offset_mm=rounded(offset),  # type: ignore[arg-type]
+            wrist_rotation_deg=rounded(turn),  # type: ignore[arg-type]
             mass_scale=factor(self.mass, scales[0]),
             friction_scale=factor(self.friction, scales[1]),
         )
+
+
+def _in_unit_ball(rng: np.random.Generator) -> np.ndarray:
+    """A point uniform in the unit ball: a uniform direction, its length the cube root of a
+    uniform number (four draws)."""
+    direction = rng.standard_normal(3)
+    length = float(np.linalg.norm(direction))
+    radius = float(rng.uniform(0.0, 1.0)) ** (1.0 / 3.0)
+    if length < 1e-12:
+        return np.zeros(3)
+    return direction * (radius / length)
+
+
+def _euler_of_rotation_vector(vector: np.ndarray) -> np.ndarray:
+    """The Euler angles (degrees) of the rotation `vector` (axis times angle, rad) in the
+    sequence `Perturbation.wrist_pose` applies them (MuJoCo's "XYZ", fixed world axes: scipy's
+    lowercase "xyz")."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(vector).as_euler("xyz", degrees=True)
