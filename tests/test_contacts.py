@@ -74,8 +74,16 @@ def test_the_lateral_pinch_is_held_by_the_thumb_pad_and_the_side_of_the_index() 
 
     episode = Episode(prepare_scenario(load_scenario(SCENARIOS_DIR / "lateral.toml")), log_fps=None)
     parts: set[str] = set()
+    assert episode.contact_reader is not None
     while episode.tick():
         if episode.phase == "hold":
-            parts |= episode.read_contacts().parts
+            full = episode.read_contacts()
+            parts |= full.parts
+            # The tick's own snapshot judges the side in the hold of the grasp that needs it;
+            # without the side test a reading is the same, less "index_side".
+            assert episode._snapshot.parts == full.parts
+            bare = episode.contact_reader.read(episode.data, sides=False)
+            assert bare.parts == full.parts - {"index_side"}
+            assert bare.force == full.force and bare.deepest == full.deepest
     assert {"thumb_pad", "index_side"} <= parts
     assert missing_contacts("lateral", parts) == []

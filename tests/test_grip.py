@@ -60,6 +60,24 @@ def test_before_the_squeeze_only_backing_off_acts_and_offsets_are_bounded() -> N
     assert np.abs(grip.offset_deg).max() == pytest.approx(GripSettings().max_offset_deg)
 
 
+@pytest.mark.parametrize("bound", [20.0, 0.0])
+def test_an_offset_step_is_the_clipped_sum_to_the_last_bit(bound: float) -> None:
+    # The loop steps joint by joint on floats (cheaper than numpy on four entries); it must
+    # give np.clip(offset + degrees * direction, -bound, bound) exactly, signed zeros included.
+    rng = np.random.default_rng(3)
+    grip = GripController("tripod", mass_kg=0.05, friction=0.8,
+                          settings=GripSettings(max_offset_deg=bound))  # fmt: skip
+    rows = grip._joints["index"]
+    for _ in range(200):
+        grip.offset_deg[:] = rng.choice([0.0, -0.0, bound, -bound, 7.5]) * rng.random(20)
+        direction = rng.choice([0.0, -0.0, 1.0, -1.0, 0.3], size=20)
+        degrees = float(rng.choice([0.0, -0.0, 0.4, -30.0, 25.0]))
+        expected = grip.offset_deg.copy()
+        expected[rows] = np.clip(expected[rows] + degrees * direction[rows], -bound, bound)
+        grip._advance("index", degrees, direction)
+        assert grip.offset_deg.tobytes() == expected.tobytes()
+
+
 def test_a_wrap_curls_each_digit_along_its_flexion_whatever_the_pad_direction() -> None:
     from glovesim.joints import FINGERS, abduction_joint, flexion_joints
     from glovesim.sim.grip import FLEXION_PRESS

@@ -142,40 +142,49 @@ class ContactReader:
         self._digit_list: list[int] = digit_of.tolist()
         self._distal_list: list[bool] = distal.tolist()
         self._object_list: list[bool] = self.object_geom.tolist()
+        self._body_list: list[int] = model.geom_bodyid.tolist()
 
-    def _normal_forces(self, data: mujoco.MjData, rows: list[int]) -> list[float]:
-        """The normal force of each contact in `rows`, N (>= 0)."""
+    def _normal_forces(
+        self, data: mujoco.MjData, rows: list[int], addresses: list[int], efc: list[float]
+    ) -> list[float]:
+        """The normal force of each contact in `rows`, N (>= 0). addresses, efc: the contacts'
+        efc_address and data.efc_force as lists (read once a tick)."""
         if self._elliptic:
             # An elliptic cone's constraint force is in the contact frame: its first row is the
             # normal force (what mj_contactForce returns first), read without a call per contact.
-            address = data.contact.efc_address
-            efc = data.efc_force
             forces = []
             for i in rows:
-                row = int(address[i])
-                forces.append(max(float(efc[row]), 0.0) if row >= 0 else 0.0)
+                row = addresses[i]
+                forces.append(max(efc[row], 0.0) if row >= 0 else 0.0)
             return forces
         forces = []
         for i in rows:
-            mujoco.mj_contactForce(self.model, data, int(i), self._wrench)
+            mujoco.mj_contactForce(self.model, data, i, self._wrench)
             forces.append(max(float(self._wrench[0]), 0.0))
         return forces
 
-    def read(self, data: mujoco.MjData, *, geometry: bool = False) -> ContactSnapshot:
-        """The contacts now; with `geometry`, also their points and normals (for ferrari_canny).
+    def read(
+        self, data: mujoco.MjData, *, geometry: bool = False, sides: bool = True
+    ) -> ContactSnapshot:
+        """The contacts now; with `geometry`, also their points and normals (for ferrari_canny);
+        without `sides`, parts leaves out "index_side" (a vector product per index contact,
+        for a caller that does not judge it).
 
-        (Plain Python over the few contacts of a grasp: this runs every control tick, and numpy
-        calls on arrays of five to ten entries cost more than the loop.)"""
+        (Plain Python over the few contacts of a grasp, each of MuJoCo's arrays turned into a
+        list once: this runs every control tick, and numpy calls on arrays of five to ten
+        entries, or indexing them one entry at a time, cost more than the loop.)"""
         snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         ncon = data.ncon
         if not ncon:
             return snapshot
+        contact = data.contact
         digit_of, on_object = self._digit_list, self._object_list
         own: list[int] = []
         rows: list[int] = []
         hands: list[int] = []
         signs: list[float] = []
-        for i, (first, second) in enumerate(data.contact.geom[:ncon].tolist()):
+        pairs = contact.geom[:ncon].tolist()
+        for i, (first, second) in enumerate(pairs):
             a, b = digit_of[first], digit_of[second]
             if a >= 0 and b >= 0:
                 if a != b:
@@ -189,42 +198,49 @@ class ContactReader:
                 hands.append(second)
                 # The contact normal points from geom1 to geom2: make it point into the object.
                 signs.append(-1.0)
+        if not own and not rows:
+            return snapshot
+        addresses: list[int] = contact.efc_address[:ncon].tolist()
+        efc: list[float] = data.efc_force.tolist() if self._elliptic else []
         if own:
             self_force = [0.0] * len(DIGITS)
-            geom = data.contact.geom
-            for i, force in zip(own, self._normal_forces(data, own), strict=True):
-                self_force[digit_of[int(geom[i, 0])]] += force
-                self_force[digit_of[int(geom[i, 1])]] += force
+            for i, force in zip(own, self._normal_forces(data, own, addresses, efc), strict=True):
+                first, second = pairs[i]
+                self_force[digit_of[first]] += force
+                self_force[digit_of[second]] += force
             snapshot.self_force = {DIGITS[d]: f for d, f in enumerate(self_force) if f}
         if not rows:
             return snapshot
         snapshot.count = len(rows)
-        dist = data.contact.dist
-        snapshot.deepest = max(0.0, -min(float(dist[i]) for i in rows))
+        dist = contact.dist[:ncon].tolist()
+        snapshot.deepest = max(0.0, -min(dist[i] for i in rows))
         per_digit = [0.0] * len(DIGITS)
         parts = snapshot.parts
-        for g, force in zip(hands, self._normal_forces(data, rows), strict=True):
+        distal = self._distal_list
+        forces = self._normal_forces(data, rows, addresses, efc)
+        for g, force in zip(hands, forces, strict=True):
             digit = digit_of[g]
             per_digit[digit] += force
             parts.add(DIGITS[digit])
-            if self._distal_list[g]:
+            if distal[g]:
                 parts.add(f"{DIGITS[digit]}_tip")
         if "thumb_tip" in parts:
             parts.add("thumb_pad")
         snapshot.force = dict(zip(DIGITS, per_digit, strict=True))
-        frame = data.contact.frame
-        if "index" in parts:
+        frame = contact.frame
+        if sides and "index" in parts:
+            body_of = self._body_list
             for i, g, sign in zip(rows, hands, signs, strict=True):
                 if digit_of[g] != _INDEX:
                     continue
                 # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
                 # frame has only its z axis defined (along the capsule).
-                radial = data.xmat[self.model.geom_bodyid[g]].reshape(3, 3)[:, 1]
+                radial = data.xmat[body_of[g]].reshape(3, 3)[:, 1]
                 if abs(float(radial @ frame[i, :3]) * sign) >= _SIDE_COSINE:
                     parts.add("index_side")
                     break
         if geometry:
-            snapshot.points = data.contact.pos[rows].copy()
+            snapshot.points = contact.pos[rows].copy()
             snapshot.normals = frame[rows, :3] * np.asarray(signs)[:, None]
         return snapshot
 
@@ -294,15 +310,19 @@ def ferrari_canny(
     if len(points) < 2 or not (length > 0 and friction >= 0):
         return 0.0
     angles = 2.0 * np.pi * np.arange(edges) / edges
+    # Each edge's cosine and sine taken one angle at a time (as a scalar call, not numpy's
+    # vector loop, which may round differently); a contact's edges are then one array
+    # operation each, the same arithmetic per entry.
+    cosines = np.array([np.cos(a) for a in angles])[:, None]
+    sines = np.array([np.sin(a) for a in angles])[:, None]
     wrenches = []
     for p, n in zip(points, normals, strict=True):
         n = n / np.linalg.norm(n)
         t1, t2 = _tangents(n)
         arm = p - centre
-        for a in angles:
-            f = n + friction * (np.cos(a) * t1 + np.sin(a) * t2)
-            wrenches.append(np.concatenate([f, np.cross(arm, f) / length]))
-    wrenches = np.asarray(wrenches)
+        f = n + friction * (cosines * t1 + sines * t2)
+        wrenches.append(np.concatenate([f, np.cross(arm, f) / length], axis=1))
+    wrenches = np.concatenate(wrenches)
     try:
         hull = ConvexHull(wrenches)
     except (QhullError, ValueError):

@@ -36,7 +36,13 @@ import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.sim.aperture import Preshape
-from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
+from glovesim.sim.contacts import (
+    DIGITS,
+    GRASP_REQUIREMENTS,
+    ContactReader,
+    ContactSnapshot,
+    missing_contacts,
+)
 from glovesim.sim.grip import GripController, opposition_slides, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
@@ -244,6 +250,8 @@ class Episode(EpisodeMeasures):
         self.gravity = setup.gravity.copy()
         self.gravity_norm = float(np.linalg.norm(self.gravity))
         self.contact_reader = ContactReader(model) if self.object >= 0 else None
+        requirement = GRASP_REQUIREMENTS.get(scenario.grasp) if scenario is not None else None
+        self._judges_index_side = requirement is not None and "index_side" in requirement.parts
         self.object_length = (
             float(model.geom_rbound[self.object_geom].max()) if self.object >= 0 else 0.0
         )
@@ -579,7 +587,8 @@ class Episode(EpisodeMeasures):
                 raise ValueError(
                     f"targets must have shape ({len(JOINT_NAMES)},), got {command.shape}"
                 )
-        if not np.all(np.isfinite(command)):
+        # (The array's own all(): np.all's dispatch costs more than the check, every tick.)
+        if not np.isfinite(command).all():
             self.failure = f"non-finite joint target at t={t:.3f} s"
             return False
         self.command = command
@@ -601,7 +610,7 @@ class Episode(EpisodeMeasures):
             names = _warning_names(data, self._warnings_before)
             self.failure = f"unstable at t={t:.2f} s: MuJoCo warning {names}"
             return False
-        if not np.all(np.isfinite(data.qpos)):
+        if not np.isfinite(data.qpos).all():
             self.failure = f"NaN in the state at t={t:.2f} s"
             return False
         self.ticks += 1
@@ -621,10 +630,15 @@ class Episode(EpisodeMeasures):
         if self.contact_reader is None:
             metrics.max_penetration_m = max(metrics.max_penetration_m, self._deepest())
             return
-        snapshot = self._snapshot = self.contact_reader.read(self.data)
-        metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
         phase = self.phase
-        if phase == "hold" and self.scenario is not None:
+        judged = phase == "hold" and self.scenario is not None
+        # The index's radial side ("index_side") is only judged, and only in the hold, in the
+        # grasps that require it: elsewhere the tick's snapshot leaves it out.
+        snapshot = self._snapshot = self.contact_reader.read(
+            self.data, sides=judged and self._judges_index_side
+        )
+        metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
+        if judged:
             metrics.hold_ticks += 1
             metrics.hold_complete += not missing_contacts(self.scenario.grasp, snapshot.parts)
             metrics.hold_forces.append([snapshot.force[d] for d in DIGITS])

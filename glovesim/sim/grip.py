@@ -246,6 +246,7 @@ class GripController:
         self._flexion_rows = {
             f: np.array([JOINT_NAMES.index(j) for j in flexion_joints(f)]) for f in self.fingers
         }
+        self._joint_rows = {f: tuple(rows.tolist()) for f, rows in self._joints.items()}
         # A wrap's press directions: each digit's flexion joints, whatever the posture.
         self._flexion: dict[str, np.ndarray] | None = None
         if grasp in FLEXION_PRESS:
@@ -279,10 +280,16 @@ class GripController:
     def _advance(self, finger: str, degrees: float, direction: np.ndarray) -> None:
         """Move the finger's offsets `degrees` along `direction` (20 entries), each joint's
         within max_offset_deg either way."""
-        rows = self._joints[finger]
-        bound = self.settings.max_offset_deg
-        moved = self.offset_deg[rows] + degrees * np.asarray(direction)[rows]
-        self.offset_deg[rows] = np.clip(moved, -bound, bound)
+        # Joint by joint on floats: numpy's calls on four entries cost more than the
+        # arithmetic, and this runs for every finger every control tick. The same floats as
+        # np.clip(offset + degrees * direction, -bound, bound), signed zeros and NaN included
+        # (a bound replaces the value only when the value lies beyond it).
+        high = self.settings.max_offset_deg
+        low = -high
+        offset = self.offset_deg
+        for row in self._joint_rows[finger]:
+            moved = float(offset[row]) + degrees * float(direction[row])
+            offset[row] = low if moved < low else (high if moved > high else moved)
 
     def update(
         self,
