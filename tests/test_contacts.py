@@ -79,11 +79,12 @@ def test_the_lateral_pinch_is_held_by_the_thumb_pad_and_the_side_of_the_index() 
         if episode.phase == "hold":
             full = episode.read_contacts()
             parts |= full.parts
-            # The tick's own snapshot judges the side in the hold of the grasp that needs it;
-            # without the side test a reading is the same, less "index_side".
+            # The tick's own snapshot has the parts in the hold; a reading without them has
+            # the same forces and depth.
             assert episode._snapshot.parts == full.parts
-            bare = episode.contact_reader.read(episode.data, sides=False)
-            assert bare.parts == full.parts - {"index_side"}
+            bare = episode.contact_reader.read(episode.data, parts=False)
+            assert not bare.parts
             assert bare.force == full.force and bare.deepest == full.deepest
+            assert bare.self_force == full.self_force and bare.count == full.count
     assert {"thumb_pad", "index_side"} <= parts
     assert missing_contacts("lateral", parts) == []

@@ -12,6 +12,7 @@ from glovesim.sim.contacts import outward_normal
 from glovesim.sim.episode import Episode
 from glovesim.sim.grip import GripController, GripSettings, opposition_slides
 from glovesim.sim.perturbation import Perturbation
+from glovesim.sim.reach import TOUCH_N
 from glovesim.sim.runner import prepare_scenario
 from glovesim.sim.scenario import load_scenario
 
@@ -63,18 +64,41 @@ def test_before_the_squeeze_only_backing_off_acts_and_offsets_are_bounded() -> N
 @pytest.mark.parametrize("bound", [20.0, 0.0])
 def test_an_offset_step_is_the_clipped_sum_to_the_last_bit(bound: float) -> None:
     # The loop steps joint by joint on floats (cheaper than numpy on four entries); it must
-    # give np.clip(offset + degrees * direction, -bound, bound) exactly, signed zeros included.
+    # give np.clip(offset + degrees * direction, -bound, bound) exactly, signed zeros and NaN
+    # included.
     rng = np.random.default_rng(3)
-    grip = GripController("tripod", mass_kg=0.05, friction=0.8,
-                          settings=GripSettings(max_offset_deg=bound))  # fmt: skip
+    settings = GripSettings(max_offset_deg=bound)
+    grip = GripController("tripod", mass_kg=0.05, friction=0.8, settings=settings)
     rows = grip._joints["index"]
     for _ in range(200):
-        grip.offset_deg[:] = rng.choice([0.0, -0.0, bound, -bound, 7.5]) * rng.random(20)
+        grip.offset_deg[:] = rng.choice([0.0, -0.0, bound, -bound, 7.5, np.nan]) * rng.random(20)
         direction = rng.choice([0.0, -0.0, 1.0, -1.0, 0.3], size=20)
         degrees = float(rng.choice([0.0, -0.0, 0.4, -30.0, 25.0]))
         expected = grip.offset_deg.copy()
         expected[rows] = np.clip(expected[rows] + degrees * direction[rows], -bound, bound)
         grip._advance("index", degrees, direction)
+        assert grip.offset_deg.tobytes() == expected.tobytes()
+
+
+@pytest.mark.parametrize("bound", [20.0, 0.0])
+def test_a_touch_stop_is_numpys_clipped_minimum_to_the_last_bit(bound: float) -> None:
+    # As the offset step: joint by joint on floats, numpy's floats exactly.
+    rng = np.random.default_rng(4)
+    settings = GripSettings(max_offset_deg=bound, touch_stop_deg=2.0)
+    grip = GripController("power", mass_kg=0.3, friction=0.8, settings=settings)
+    values = [0.0, -0.0, 2.0, -2.0, bound, -bound, 7.5, np.nan]
+    for _ in range(300):
+        grip.offset_deg[:] = rng.choice(values, size=20)
+        joints = rng.choice(values, size=20)
+        glove = rng.choice([*values, 4.0], size=20)
+        force = {f: float(rng.choice([0.0, 1.0])) for f in grip.fingers}
+        expected = grip.offset_deg.copy()
+        for finger in grip.fingers:
+            if force[finger] >= TOUCH_N:
+                rows = grip._flexion_rows[finger]
+                stop = joints[rows] + 2.0 - glove[rows]
+                expected[rows] = np.clip(np.minimum(expected[rows], stop), -bound, bound)
+        grip.stop_on_touch(force, joints, glove)
         assert grip.offset_deg.tobytes() == expected.tobytes()
 
 

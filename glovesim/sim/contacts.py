@@ -164,11 +164,11 @@ class ContactReader:
         return forces
 
     def read(
-        self, data: mujoco.MjData, *, geometry: bool = False, sides: bool = True
+        self, data: mujoco.MjData, *, geometry: bool = False, parts: bool = True
     ) -> ContactSnapshot:
         """The contacts now; with `geometry`, also their points and normals (for ferrari_canny);
-        without `sides`, parts leaves out "index_side" (a vector product per index contact,
-        for a caller that does not judge it).
+        without `parts`, the snapshot's parts stay empty (for a caller that reads only the
+        forces and the depth: the side of the index costs a vector product per contact).
 
         (Plain Python over the few contacts of a grasp, each of MuJoCo's arrays turned into a
         list once: this runs every control tick, and numpy calls on arrays of five to ten
@@ -213,36 +213,49 @@ class ContactReader:
             return snapshot
         snapshot.count = len(rows)
         dist = contact.dist[:ncon].tolist()
-        snapshot.deepest = max(0.0, -min(dist[i] for i in rows))
+        snapshot.deepest = max(0.0, -min([dist[i] for i in rows]))
         per_digit = [0.0] * len(DIGITS)
-        parts = snapshot.parts
-        distal = self._distal_list
-        forces = self._normal_forces(data, rows, addresses, efc)
-        for g, force in zip(hands, forces, strict=True):
+        for g, force in zip(hands, self._normal_forces(data, rows, addresses, efc), strict=True):
+            per_digit[digit_of[g]] += force
+        snapshot.force = dict(zip(DIGITS, per_digit, strict=True))
+        if parts:
+            self._touching_parts(data, rows, hands, signs, snapshot.parts)
+        if geometry:
+            snapshot.points = contact.pos[rows].copy()
+            snapshot.normals = contact.frame[rows, :3] * np.asarray(signs)[:, None]
+        return snapshot
+
+    def _touching_parts(
+        self,
+        data: mujoco.MjData,
+        rows: list[int],
+        hands: list[int],
+        signs: list[float],
+        parts: set[str],
+    ) -> None:
+        """Add to `parts` the parts of the hand-object contacts `rows` (their hand geoms and
+        the signs that turn their normals into the object)."""
+        digit_of, distal = self._digit_list, self._distal_list
+        for g in hands:
             digit = digit_of[g]
-            per_digit[digit] += force
             parts.add(DIGITS[digit])
             if distal[g]:
                 parts.add(f"{DIGITS[digit]}_tip")
         if "thumb_tip" in parts:
             parts.add("thumb_pad")
-        snapshot.force = dict(zip(DIGITS, per_digit, strict=True))
-        frame = contact.frame
-        if sides and "index" in parts:
-            body_of = self._body_list
-            for i, g, sign in zip(rows, hands, signs, strict=True):
-                if digit_of[g] != _INDEX:
-                    continue
-                # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
-                # frame has only its z axis defined (along the capsule).
-                radial = data.xmat[body_of[g]].reshape(3, 3)[:, 1]
-                if abs(float(radial @ frame[i, :3]) * sign) >= _SIDE_COSINE:
-                    parts.add("index_side")
-                    break
-        if geometry:
-            snapshot.points = contact.pos[rows].copy()
-            snapshot.normals = frame[rows, :3] * np.asarray(signs)[:, None]
-        return snapshot
+        if "index" not in parts:
+            return
+        frame = data.contact.frame
+        body_of = self._body_list
+        for i, g, sign in zip(rows, hands, signs, strict=True):
+            if digit_of[g] != _INDEX:
+                continue
+            # The phalanx body's +y axis is radial (toward the thumb); a capsule geom's own
+            # frame has only its z axis defined (along the capsule).
+            radial = data.xmat[body_of[g]].reshape(3, 3)[:, 1]
+            if abs(float(radial @ frame[i, :3]) * sign) >= _SIDE_COSINE:
+                parts.add("index_side")
+                return
 
 
 def nearest_object_point(

@@ -36,13 +36,7 @@ import numpy as np
 
 from glovesim.joints import FINGERS, JOINT_NAMES, flexion_joints
 from glovesim.sim.aperture import Preshape
-from glovesim.sim.contacts import (
-    DIGITS,
-    GRASP_REQUIREMENTS,
-    ContactReader,
-    ContactSnapshot,
-    missing_contacts,
-)
+from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot, missing_contacts
 from glovesim.sim.grip import GripController, opposition_slides, press_directions
 from glovesim.sim.hand import (
     MOCAP_BODY,
@@ -184,6 +178,8 @@ class Episode(EpisodeMeasures):
             configure(model)
         self.model = model
         self.data = mujoco.MjData(model)
+        # MuJoCo's warning counters, a view kept for the check after every tick's steps.
+        self._warning_counts = self.data.warning.number
         self.actuators = HandActuators(model)
         self.dt = float(model.opt.timestep)
         # Controls change at the glove's rate, not every physics step: one Python tick per
@@ -250,8 +246,6 @@ class Episode(EpisodeMeasures):
         self.gravity = setup.gravity.copy()
         self.gravity_norm = float(np.linalg.norm(self.gravity))
         self.contact_reader = ContactReader(model) if self.object >= 0 else None
-        requirement = GRASP_REQUIREMENTS.get(scenario.grasp) if scenario is not None else None
-        self._judges_index_side = requirement is not None and "index_side" in requirement.parts
         self.object_length = (
             float(model.geom_rbound[self.object_geom].max()) if self.object >= 0 else 0.0
         )
@@ -606,7 +600,7 @@ class Episode(EpisodeMeasures):
 
         mujoco.mj_step(model, data, nstep=self.substeps)
 
-        if data.warning.number.sum() > self._warnings_total:
+        if self._warning_counts.sum() > self._warnings_total:
             names = _warning_names(data, self._warnings_before)
             self.failure = f"unstable at t={t:.2f} s: MuJoCo warning {names}"
             return False
@@ -632,11 +626,9 @@ class Episode(EpisodeMeasures):
             return
         phase = self.phase
         judged = phase == "hold" and self.scenario is not None
-        # The index's radial side ("index_side") is only judged, and only in the hold, in the
-        # grasps that require it: elsewhere the tick's snapshot leaves it out.
-        snapshot = self._snapshot = self.contact_reader.read(
-            self.data, sides=judged and self._judges_index_side
-        )
+        # The touching parts are judged in the hold only: elsewhere the tick reads the forces
+        # (the grip, the reach) and the depth alone.
+        snapshot = self._snapshot = self.contact_reader.read(self.data, parts=judged)
         metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
         if judged:
             metrics.hold_ticks += 1

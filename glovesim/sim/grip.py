@@ -247,6 +247,9 @@ class GripController:
             f: np.array([JOINT_NAMES.index(j) for j in flexion_joints(f)]) for f in self.fingers
         }
         self._joint_rows = {f: tuple(rows.tolist()) for f, rows in self._joints.items()}
+        self._flexion_row_tuples = {
+            f: tuple(rows.tolist()) for f, rows in self._flexion_rows.items()
+        }
         # A wrap's press directions: each digit's flexion joints, whatever the posture.
         self._flexion: dict[str, np.ndarray] | None = None
         if grasp in FLEXION_PRESS:
@@ -346,13 +349,20 @@ class GripController:
         flexion targets at most touch_stop_deg past its joints' angles now (joint_deg, degrees,
         JOINT_NAMES order; glove_deg: the glove's targets the offsets are added to)."""
         lead = self.settings.touch_stop_deg
-        bound = self.settings.max_offset_deg
+        high = self.settings.max_offset_deg
+        low = -high
+        offset = self.offset_deg
         for finger in self.fingers:
             if float(force.get(finger, 0.0)) < TOUCH_N:
                 continue
-            rows = self._flexion_rows[finger]
-            stop = joint_deg[rows] + lead - glove_deg[rows]
-            self.offset_deg[rows] = np.clip(np.minimum(self.offset_deg[rows], stop), -bound, bound)
+            # Joint by joint on floats, as `_advance`: the floats of
+            # np.clip(np.minimum(offset, joint + lead - glove), -bound, bound), np.minimum's
+            # choice on a tie (the second) and its NaN (from either) included.
+            for row in self._flexion_row_tuples[finger]:
+                stop = float(joint_deg[row]) + lead - float(glove_deg[row])
+                value = float(offset[row])
+                value = value if value < stop or value != value else stop
+                offset[row] = low if value < low else (high if value > high else value)
 
     def keep_pads(
         self,
