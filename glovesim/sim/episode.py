@@ -178,6 +178,8 @@ class Episode(EpisodeMeasures):
             configure(model)
         self.model = model
         self.data = mujoco.MjData(model)
+        # MuJoCo's warning counters, a view kept for the check after every tick's steps.
+        self._warning_counts = self.data.warning.number
         self.actuators = HandActuators(model)
         self.dt = float(model.opt.timestep)
         # Controls change at the glove's rate, not every physics step: one Python tick per
@@ -579,7 +581,8 @@ class Episode(EpisodeMeasures):
                 raise ValueError(
                     f"targets must have shape ({len(JOINT_NAMES)},), got {command.shape}"
                 )
-        if not np.all(np.isfinite(command)):
+        # (The array's own all(): np.all's dispatch costs more than the check, every tick.)
+        if not np.isfinite(command).all():
             self.failure = f"non-finite joint target at t={t:.3f} s"
             return False
         self.command = command
@@ -597,11 +600,11 @@ class Episode(EpisodeMeasures):
 
         mujoco.mj_step(model, data, nstep=self.substeps)
 
-        if data.warning.number.sum() > self._warnings_total:
+        if self._warning_counts.sum() > self._warnings_total:
             names = _warning_names(data, self._warnings_before)
             self.failure = f"unstable at t={t:.2f} s: MuJoCo warning {names}"
             return False
-        if not np.all(np.isfinite(data.qpos)):
+        if not np.isfinite(data.qpos).all():
             self.failure = f"NaN in the state at t={t:.2f} s"
             return False
         self.ticks += 1
@@ -621,10 +624,13 @@ class Episode(EpisodeMeasures):
         if self.contact_reader is None:
             metrics.max_penetration_m = max(metrics.max_penetration_m, self._deepest())
             return
-        snapshot = self._snapshot = self.contact_reader.read(self.data)
-        metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
         phase = self.phase
-        if phase == "hold" and self.scenario is not None:
+        judged = phase == "hold" and self.scenario is not None
+        # The touching parts are judged in the hold only: elsewhere the tick reads the forces
+        # (the grip, the reach) and the depth alone.
+        snapshot = self._snapshot = self.contact_reader.read(self.data, parts=judged)
+        metrics.max_penetration_m = max(metrics.max_penetration_m, snapshot.deepest)
+        if judged:
             metrics.hold_ticks += 1
             metrics.hold_complete += not missing_contacts(self.scenario.grasp, snapshot.parts)
             metrics.hold_forces.append([snapshot.force[d] for d in DIGITS])
