@@ -108,6 +108,9 @@ _DELETE = object()
         (("grip", "preshape_deg"), -1, r"\[grip\]\.preshape_deg: must be at least 0"),
         (("grip", "touch_stop_deg"), 50, r"\[grip\]\.touch_stop_deg: must be at most"),
         (("grip", "touch_stop_deg"), -1, r"\[grip\]\.touch_stop_deg: must be at least 0"),
+        (("grip", "retry_shift_mm"), 41, r"\[grip\]\.retry_shift_mm: must be at most"),
+        (("grip", "retry_shift_mm"), "far", r"\[grip\]\.retry_shift_mm: expected a number"),
+        (("grip", "retry_retreat_mm"), -1, r"\[grip\]\.retry_retreat_mm: must be at least 0"),
     ],
 )
 def test_malformed_fields_are_named(path, value, expected) -> None:

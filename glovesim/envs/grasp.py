@@ -223,8 +223,22 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ctrl_low = self.actuators.low.copy()
         self._ctrl_span = self.actuators.high - self.actuators.low
         self._close_start = self.episode.phase_start("close")
-        self.episode_s = self.episode.duration_s - self._close_start
+        self._first_tick = 0
         self._glove: GloveFrames | None = None
+
+    @property
+    def episode_s(self) -> float:
+        """How long the episode proper lasts, s (the settle excluded; a grasp tried again,
+        glovesim.sim.retry, lasts longer from when it starts)."""
+        return self.episode.duration_s - self._close_start
+
+    @property
+    def episode_steps(self) -> int:
+        """Steps of the episode proper: the ticks after the settling, a step's worth at a time
+        (as episode_s, longer from a retry's start)."""
+        total = self.episode.total_ticks
+        assert total is not None
+        return math.ceil((total - self._first_tick) / self.ticks_per_step)
 
     # --- helpers a scripted policy uses --------------------------------------------------------
 
@@ -354,9 +368,7 @@ class GraspEnv(gym.Env[np.ndarray, np.ndarray]):
         while not episode.done and episode.phase_at(episode.time_s) == PHASES[0]:
             episode.tick()
         self._object_start_z = float(self.data.xpos[episode.object][2])
-        assert episode.total_ticks is not None
-        # Steps of the episode proper: the ticks after the settling, a step's worth at a time.
-        self.episode_steps = math.ceil((episode.total_ticks - episode.ticks) / self.ticks_per_step)
+        self._first_tick = episode.ticks
         self._done = False
         self._view = None
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -49,7 +48,6 @@ from glovesim.sim.hand import (
 )
 from glovesim.sim.measures import EpisodeMeasures
 from glovesim.sim.metrics import Metrics, RunResult
-from glovesim.sim.perturbation import Perturbation
 from glovesim.sim.phases import CONTROL_DT as CONTROL_DT
 from glovesim.sim.phases import DISTURBANCE_DIRECTIONS as DISTURBANCE_DIRECTIONS
 
@@ -59,10 +57,13 @@ from glovesim.sim.phases import PHASES as PHASES
 from glovesim.sim.phases import Phase, grasp_phases, live_phases
 from glovesim.sim.phases import minimum_jerk as minimum_jerk
 from glovesim.sim.reach import TOUCH_N, ReachCorrection
+from glovesim.sim.retry import RETRY_DIGITS, GraspRetry
+
+# What a run needs before its first step; importable from here, where it was first defined.
+from glovesim.sim.setup import ScenarioSetup as ScenarioSetup
 
 if TYPE_CHECKING:
     from glovesim.sim.scenario import Scenario
-    from glovesim.sources import GloveFrames
 
 __all__ = ["CONTROL_DT", "LOG_FPS", "Episode", "ScenarioSetup"]
 
@@ -76,39 +77,6 @@ _PRESS_DIRECTION_TICKS = 5
 _HAND_ROOT = "palm"
 # The thumb's joints (JOINT_NAMES order): what a phase's thumb_frame rule drives.
 _THUMB_JOINTS = np.array([i for i, name in enumerate(JOINT_NAMES) if name.startswith("thumb_")])
-
-
-@dataclass
-class ScenarioSetup:
-    """Everything a run needs, before the first step: the model, where things start, and the
-    joint targets of every glove frame (degrees, JOINT_NAMES order).
-
-    scenario is None only for a live session of the hand alone (teleop without a scenario)."""
-
-    scenario: Scenario | None
-    model: mujoco.MjModel
-    frames: GloveFrames
-    targets: np.ndarray
-    method: str | None
-    hand_length_m: float
-    hand_pos: np.ndarray
-    hand_quat: np.ndarray
-    # What prepare_scenario applied (glovesim.sim.perturbation); identity by default.
-    perturbation: Perturbation = field(default_factory=Perturbation)
-    # The reach: the wrist starts this far (world, m) short of hand_pos and arrives during the
-    # last [hand].approach_s of the close (glovesim.sim.runner.place_wrist); None: the
-    # scenario's [hand].approach scaled to the hand.
-    approach: np.ndarray | None = None
-    # The reach ends before the glove starts closing (during the settle: a wrapping hand's
-    # palm comes to the object before its fingers close on it) instead of with the close.
-    reach_before_close: bool = False
-
-    def __post_init__(self) -> None:
-        # What the episodes change on the shared model and put back at every reset: gravity
-        # (the disturbance test turns it) and the held object's weld (the hand-over softens
-        # it), as the model was built.
-        self.gravity = self.model.opt.gravity.copy()
-        self.eq_solref = self.model.eq_solref.copy()
 
 
 def _squeeze_vector(scenario: Scenario | None) -> np.ndarray:
@@ -206,6 +174,8 @@ class Episode(EpisodeMeasures):
         self.total_ticks: int | None = (
             math.ceil(clock / self.tick_s) if math.isfinite(clock) else None
         )
+        # A retry delays the later phases (`_delay_after`): every reset starts from these.
+        self._nominal_schedule = (dict(self._starts), self.duration_s, self.total_ticks)
 
         hand_root = model.body(_HAND_ROOT).id
         self.hand_root = hand_root
@@ -284,6 +254,19 @@ class Episode(EpisodeMeasures):
                 self.grip.fingers,
                 rate_m_s=scenario.grip.reach_rate_mm_s / 1000.0,
                 max_m=scenario.grip.reach_max_mm / 1000.0,
+            )
+        # A grasp touched by a digit it must not use is tried again (glovesim.sim.retry).
+        self.retry: GraspRetry | None = None
+        if (
+            self.reach is not None
+            and scenario is not None
+            and scenario.grasp in RETRY_DIGITS
+            and scenario.grip.retry_shift_mm > 0.0
+        ):
+            self.retry = GraspRetry(
+                RETRY_DIGITS[scenario.grasp],
+                shift_mm=scenario.grip.retry_shift_mm,
+                retreat_mm=scenario.grip.retry_retreat_mm,
             )
         # A descending reach's pre-shaped thumb (glovesim.sim.aperture).
         self.preshape: Preshape | None = None
@@ -388,6 +371,10 @@ class Episode(EpisodeMeasures):
         self._snapshot = ContactSnapshot(force=dict.fromkeys(DIGITS, 0.0))
         if self.reach is not None:
             self.reach.reset()
+        if self.retry is not None:
+            self.retry.reset()
+            starts, self.duration_s, self.total_ticks = self._nominal_schedule
+            self._starts = dict(starts)
         # The wrist as the phases script it, before the reach's correction.
         self._scripted_wrist = data.mocap_pos[self.mocap].copy()
         self._phase_index = 0
@@ -450,6 +437,8 @@ class Episode(EpisodeMeasures):
         if phase.frame is None:
             return self.command.copy()
         base = self._glove_targets(phase, t, rows)
+        if self.retry is not None and self.retry.busy(t):
+            base = self.retry.targets(t, rows[0], rows[-1])
         if self.grip is not None:
             return base + self.grip.offset_deg
         if phase.squeeze is None:
@@ -491,6 +480,24 @@ class Episode(EpisodeMeasures):
         # opposition (glovesim.sim.grip.opposition_slides) and the arm brings the hand to the
         # digits that miss it (glovesim.sim.reach); after it, the digits only press.
         squeeze = phase.name == "squeeze"
+        if self.retry is not None and phase.name in ("close", "squeeze"):
+            self.retry.watch(self._snapshot.force)
+            if squeeze and self.retry.due:
+                # The key belongs on the index's radial side: its proximal's -y axis.
+                index = self.model.body("index_proximal").id
+                radial = -self.data.xmat[index].reshape(3, 3)[:, 1]
+                self.retry.start(self.time_s, radial, self.approach)
+                self._delay_after("squeeze", self.retry.delay_s)
+            if squeeze and self.retry.busy(self.time_s):
+                # The hand lets go and closes again: the grip loop rests, then only backs off.
+                if self.retry.opening(self.time_s):
+                    self.grip.reset()
+                else:
+                    self.grip.update(
+                        self._snapshot.force, self._press, self.tick_s, squeezing=False,
+                        self_force=self._snapshot.self_force,
+                    )  # fmt: skip
+                return
         if phase.name == "close" and self.preshape is not None:
             self.preshape.update(
                 self.model, self.data, self._snapshot.force, self.time_s,
@@ -541,6 +548,14 @@ class Episode(EpisodeMeasures):
             glove = self._glove_targets(phase, self.time_s, self.targets)
             joints = np.degrees(self.data.qpos[self.joint_qpos])
             self.grip.stop_on_touch(self._snapshot.force, joints, glove)
+
+    def _delay_after(self, name: str, seconds: float) -> None:
+        """The phases after `name` begin `seconds` later (the episode lasts that much longer)."""
+        names = [phase.name for phase in self.phases]
+        for later in names[names.index(name) + 1 :]:
+            self._starts[later] += seconds
+        self.duration_s += seconds
+        self.total_ticks = math.ceil(self.duration_s / self.tick_s)
 
     def touches_object(self) -> bool:
         """The hand touched the object at the last tick: its normal forces on it (digits and
@@ -595,6 +610,8 @@ class Episode(EpisodeMeasures):
         if self.reach is not None:
             self._scripted_wrist = data.mocap_pos[self.mocap].copy()
             data.mocap_pos[self.mocap] = self._scripted_wrist + self.reach.shift_m
+            if self.retry is not None and self.retry.started:
+                data.mocap_pos[self.mocap] += self.retry.offset_m(t)
         if self._logging and self.ticks % self._log_every == 0:
             self._log_state(t, phase.name)
 

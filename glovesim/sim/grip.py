@@ -182,8 +182,10 @@ class GripSettings:
     wrist where the script puts it, the behaviour before glovesim 0.4). preshape_deg: the
     thumb's opening before a descending reach (glovesim.sim.aperture). touch_stop_deg: during
     the close, a working digit that touches the object holds its flexion targets at most this
-    far past where its joints are (`stop_on_touch`; 0: off, the glove drives it on). mode:
-    GRIP_MODES."""
+    far past where its joints are (`stop_on_touch`; 0: off, the glove drives it on).
+    retry_shift_mm, retry_retreat_mm: a grasp touched by a digit it must not use opens, moves
+    the wrist this far sideways after retreating that far, and closes again, once
+    (glovesim.sim.retry; 0: off). mode: GRIP_MODES."""
 
     mode: str = "force"
     safety_margin: float = 2.0
@@ -196,6 +198,8 @@ class GripSettings:
     reach_max_mm: float = 20.0
     preshape_deg: float = 0.0
     touch_stop_deg: float = 0.0
+    retry_shift_mm: float = 0.0
+    retry_retreat_mm: float = 35.0
 
 
 class GripController:

@@ -21,9 +21,10 @@ from glovesim.sim.contacts import DIGITS, ContactReader, ContactSnapshot
 from glovesim.sim.metrics import Metrics, RunLog, RunResult, judge
 
 if TYPE_CHECKING:
-    from glovesim.sim.episode import ScenarioSetup
     from glovesim.sim.reach import ReachCorrection
+    from glovesim.sim.retry import GraspRetry
     from glovesim.sim.scenario import Scenario
+    from glovesim.sim.setup import ScenarioSetup
 
 __all__ = ["EpisodeMeasures"]
 
@@ -39,6 +40,7 @@ class EpisodeMeasures:
     metrics: Metrics
     contact_reader: ContactReader | None
     reach: ReachCorrection | None
+    retry: GraspRetry | None
     object: int
     hand_root: int
     hand_geom: np.ndarray
@@ -253,4 +255,5 @@ class EpisodeMeasures:
             reach_correction_mm=(
                 float(np.linalg.norm(self.reach.shift_m)) * 1000.0 if self.reach else 0.0
             ),
+            retried=self.retry is not None and self.retry.started,
         )

@@ -75,7 +75,7 @@ class RunResult:
     # the object's turn in the palm from the release to the end of the hold; how far the
     # disturbance test moved it in the palm (NaN without the test); the Ferrari-Canny epsilon
     # of the contacts at the end of the hold; how far the arm corrected the reach on touch
-    # (glovesim.sim.reach).
+    # (glovesim.sim.reach); whether the grasp was tried again (glovesim.sim.retry).
     fingers_in_contact: tuple[str, ...] = ()
     contact_fraction: float = 0.0
     normal_force_n: dict[str, float] = field(default_factory=dict)
@@ -85,6 +85,7 @@ class RunResult:
     disturbance_mm: float = math.nan
     epsilon: float = 0.0
     reach_correction_mm: float = 0.0
+    retried: bool = False
 
     @property
     def realtime_factor(self) -> float:
@@ -130,6 +131,7 @@ class RunResult:
             "disturbance_mm": num(self.disturbance_mm, 2),
             "epsilon": num(self.epsilon, 4),
             "reach_correction_mm": num(self.reach_correction_mm, 2),
+            "retried": self.retried,
         }
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from glovesim.errors import GlovesimError
 from glovesim.joints import JOINT_NAMES
 from glovesim.outputs import check_outputs
-from glovesim.sim.episode import CONTROL_DT, LOG_FPS, Episode, ScenarioSetup
+from glovesim.sim.episode import CONTROL_DT, LOG_FPS, Episode
 from glovesim.sim.hand import (
     HOME_POS,
     HOME_QUAT,
@@ -42,6 +42,7 @@ from glovesim.sim.placement import (
     solve_placement,
 )
 from glovesim.sim.scenario import Scenario, load_scenario, scenario_files
+from glovesim.sim.setup import ScenarioSetup
 from glovesim.sources import GloveFrames, calibrate_for_source, frame_angles, glove_frames
 from glovesim.subjects import PostureFit
 

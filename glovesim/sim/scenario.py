@@ -480,6 +480,8 @@ def _grip(sec: _Section) -> GripSection:
         reach_max_mm=sec.number("reach_max_mm", d.reach_max_mm, low=0.0, high=50.0),
         preshape_deg=sec.number("preshape_deg", d.preshape_deg, low=0.0, high=40.0),
         touch_stop_deg=sec.number("touch_stop_deg", d.touch_stop_deg, low=0.0, high=45.0),
+        retry_shift_mm=sec.number("retry_shift_mm", d.retry_shift_mm, low=0.0, high=40.0),
+        retry_retreat_mm=sec.number("retry_retreat_mm", d.retry_retreat_mm, low=0.0, high=80.0),
         fingers=fingers,
     )
     sec.finish()
