@@ -10,7 +10,9 @@ steps inside a tick run inside MuJoCo (mj_step with nstep). Each tick:
   2. the fingers get their joint targets: the caller's (`tick(targets_deg)`), else the phase's
      script (`tick()`: the glove frame due now plus the phase's share of the squeeze);
      a non-finite target ends the episode as a failure and never reaches data.ctrl;
-  3. the phase drives the world (wrist reach and lift, the support's release);
+  3. the phase drives the world (wrist reach and lift, the support's release); the arm's
+     corrections by touch are added to the wrist (glovesim.sim.reach, glovesim.sim.retry: a
+     retry also replaces the glove's targets while it lasts and delays the later phases);
   4. the state is logged at the log rate, the physics steps run;
   5. the checks and the metrics: a new MuJoCo warning or a NaN ends the episode as a failure
      with its reason (never an exception); the deepest hand-object contact is kept.
