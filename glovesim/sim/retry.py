@@ -28,8 +28,8 @@ for it (`delay_s`):
 The shift stays for the rest of the episode. Measured on reference runs, 20 subjects x seeds,
 `--perturb wrist_mm=5,wrist_deg=10,mass=0.5:2,friction=0.5:1`: lateral 30 -> 33 of 40 (seeds
 1,2), 29 -> 33 (3,4), 24 -> 26 (5,6), only runs that retried changed; unperturbed runs never
-retry (the 80 runs of seeds 1-4, and seeds 1,2 at the model's own 2 ms step). The retry is off unless a scenario asks for it
-(`[grip] retry_shift_mm`; scenarios/lateral.toml: 20).
+retry (the 80 runs of seeds 1-4, and seeds 1,2 at the model's own 2 ms step). The retry is off
+unless a scenario asks for it (`[grip] retry_shift_mm`; scenarios/lateral.toml: 20).
 """
 
 from __future__ import annotations
