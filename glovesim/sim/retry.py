@@ -119,7 +119,8 @@ class GraspRetry:
 
     def opening(self, t: float) -> bool:
         """At time t the hand is open (the retreat and the shift): the grip loop rests."""
-        return self.busy(t) and t - self.start_s < OPEN_S + SHIFT_S  # type: ignore[operator]
+        start = self.start_s
+        return start is not None and start <= t < start + OPEN_S + SHIFT_S
 
     def offset_m(self, t: float) -> np.ndarray:
         """The retry's wrist offset at time t (world axes, m): zero before it starts."""
