@@ -19,8 +19,10 @@
   <!--
     2 ms step with implicitfast: joint damping and actuator velocity terms are integrated
     implicitly, so light phalanges with stiff position servos stay stable at this step. The
-    grasp scenarios run at 5 ms ([physics] timestep_s); MuJoCo then raises every solref time
-    constant below two steps (pads, objects, the wrist weld) to 0.01 s (docs/hand-model.md).
+    grasp scenarios run at 5 ms ([physics] timestep_s), where MuJoCo raises any solref time
+    constant below two steps to 0.01 s; so the pads, objects and the wrist weld carry 0.01
+    themselves, and the 2 ms step solves the same contacts as the 5 ms one (at 0.005 the
+    perturbed grid held 145 of 200 grasps at 2 ms against 171 at 5 ms; docs/hand-model.md).
     Elliptic cones with impratio 100 (as LEAP's hand; Menagerie's others use 10): friction is
     made 100 times stiffer than the normal direction, so a held object does not creep.
     Measured over `glovesim evaluate scenarios/ --subjects 20 --seeds 1,2` (5 ms): 139 of 200
@@ -62,7 +64,7 @@
         conaffinity 1|2: it touches the world, the palm and the fingers.
       -->
       <geom type="capsule" density="1100" contype="2" conaffinity="5" condim="3"
-          friction="1 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
+          friction="1 0.005 0.0001" solref="0.01 1" solimp="0.95 0.99 0.001"
           material="skin"/>
       <!--
         Menagerie-scale joint dissipation; armature (reflected inertia of tendons and
@@ -88,8 +90,9 @@
           Distal pads: condim 4 adds torsional friction (contact patch of a fingertip, ~5 mm),
           which stops a pinched ball, pen or card from spinning about the line between the
           pads. Skin friction 1.0 (finger pad on glass, plastic, paper: 0.5-1.0 and higher
-          when moist). solref 0.005 1 (2.5 steps of 2 ms: the stiffest MuJoCo allows without
-          clamping) and solimp 0.95-0.99 keep penetration under a millimetre at grasp forces.
+          when moist). solref 0.01 1 (two steps of the scenarios' 5 ms: the stiffest that step
+          allows, and the same at 2 ms) and solimp 0.95-0.99 keep penetration under a
+          millimetre at grasp forces.
         -->
         <geom condim="4" rgba="0.88 0.68 0.58 1"/>
       </default>
@@ -271,10 +274,13 @@
 
   <equality>
     <!--
-      As stiff as the 2 ms step allows (time constant 2 steps): the thumb pressing a held
-      object with 20 N moves the hand by under a millimetre (at 0.01 s it moved 5 mm).
+      Time constant 0.01 s, two steps of the scenarios' 5 ms (the stiffest that step allows),
+      at every step: the thumb pressing a held object with 20 N moves the hand by about 5 mm,
+      an arm of about 4 N/mm (a person's arm holds its hand with 0.3-1 N/mm: Mussa-Ivaldi,
+      Hogan and Bizzi, J. Neurosci. 5, 1985). At 0.004, the 2 ms step's limit, it moved under
+      a millimetre, and the 2 ms and 5 ms steps simulated two different arms.
     -->
-    <weld name="wrist" body1="hand_mocap" body2="palm" solref="0.004 1"/>
+    <weld name="wrist" body1="hand_mocap" body2="palm" solref="0.01 1"/>
   </equality>
 
   <actuator>

@@ -18,7 +18,7 @@
         pinched objects carry condim 4), and each of its many contacts costs one row less.
         solref/solimp match the finger pads (hardened contacts).
       -->
-      <geom condim="3" priority="1" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
+      <geom condim="3" priority="1" friction="0.8 0.005 0.0001" solref="0.01 1" solimp="0.95 0.99 0.001"
           rgba="0.75 0.1 0.1 1"/>
     </default>
   </default>

@@ -14,7 +14,7 @@
         condim 4 keeps the pads' torsional friction (a pinched ball does not spin about the
         line between the pads). solref/solimp match the finger pads (hardened contacts).
       -->
-      <geom condim="4" priority="1" friction="0.8 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"
+      <geom condim="4" priority="1" friction="0.8 0.005 0.0001" solref="0.01 1" solimp="0.95 0.99 0.001"
           rgba="0.15 0.15 0.18 1"/>
     </default>
   </default>
