@@ -79,3 +79,31 @@ def test_random_controls_with_object_in_reach_stay_finite() -> None:
     )
     data = _random_steps(model, seconds=1.0, seed=3)
     _assert_clean(data)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [*SCENARIO_FILES, *sorted((SCENARIOS_DIR / "paper").glob("*.toml"))],
+    ids=lambda p: f"{p.parent.name}/{p.stem}",
+)
+def test_no_time_constant_depends_on_the_step(path) -> None:
+    # MuJoCo raises a solref time constant below two steps to two steps: a contact or weld
+    # stiffer than that at the scenario's step would be a different one at the model's own
+    # 2 ms, and the two steps would simulate different physics (docs/hand-model.md).
+    scenario = load_scenario(path)
+    placement = ObjectPlacement(
+        scenario.object.name,
+        scenario.object.position,
+        tuple(euler_quat(scenario.object.euler)),
+        scenario.object.support,
+    )
+    hand_pos = np.asarray(scenario.object.position) + np.asarray(scenario.hand.offset)
+    model = build_scene(
+        None, placement, hand_pos=hand_pos, hand_quat=euler_quat(scenario.hand.euler)
+    )
+    least = 2.0 * max(scenario.physics.timestep_s or 0.0, model.opt.timestep)
+    # Positive solref entries are time constants (negative ones: direct stiffness, damping).
+    for label, solref in (("geom", model.geom_solref), ("equality", model.eq_solref)):
+        constants = solref[:, 0][solref[:, 0] > 0]
+        assert constants.size
+        assert constants.min() >= least - 1e-12, f"{label} solref {constants.min()} < {least}"

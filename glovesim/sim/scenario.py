@@ -192,7 +192,8 @@ class PhysicsSection:
     """timestep_s: the physics step of `glovesim run`, s; None keeps the model's own (2 ms,
     mjcf/hand.xml). It must divide the 10 ms control period (glovesim.sim.phases.CONTROL_DT)
     into whole steps. MuJoCo stiffens no contact beyond two steps (solref time constants below
-    2 x timestep are raised to it), so a longer step makes contacts and welds softer."""
+    2 x timestep are raised to it); the model's contacts and welds carry at least two of the
+    longest allowed step (5 ms), so every allowed step solves the same contacts."""
 
     timestep_s: float | None = None
 
