@@ -9,7 +9,7 @@ import pytest
 from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.hand import HAND_XML, OBJECTS, SCENE_XML, ObjectPlacement, build_scene
 from glovesim.sim.runner import euler_quat
-from glovesim.sim.scenario import load_scenario
+from glovesim.sim.scenario import Scenario, load_scenario
 
 SCENARIO_FILES = sorted(SCENARIOS_DIR.glob("*.toml"))
 
@@ -52,9 +52,8 @@ def test_every_object_file_compiles_standalone(name: str) -> None:
     assert model.site("object").id >= 0
 
 
-@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
-def test_every_scenario_scene_steps_clean(path) -> None:
-    scenario = load_scenario(path)
+def _scenario_scene(scenario: Scenario, *, raise_hand_m: float = 0.0) -> mujoco.MjModel:
+    """The scene of a scenario with the hand at its offset, raised by raise_hand_m."""
     placement = ObjectPlacement(
         scenario.object.name,
         scenario.object.position,
@@ -62,12 +61,17 @@ def test_every_scenario_scene_steps_clean(path) -> None:
         scenario.object.support,
     )
     hand_pos = np.asarray(scenario.object.position) + np.asarray(scenario.hand.offset)
-    # Random flailing would hit the object; the hand is lifted clear so that the test checks
-    # the model, not a collision the scenario never makes.
-    hand_pos[2] += 0.15
-    model = build_scene(
+    hand_pos[2] += raise_hand_m
+    return build_scene(
         None, placement, hand_pos=hand_pos, hand_quat=euler_quat(scenario.hand.euler)
     )
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_every_scenario_scene_steps_clean(path) -> None:
+    # Random flailing would hit the object; the hand is lifted clear so that the test checks
+    # the model, not a collision the scenario never makes.
+    model = _scenario_scene(load_scenario(path), raise_hand_m=0.15)
     _assert_clean(_random_steps(model, seed=len(path.stem)))
 
 
@@ -91,16 +95,7 @@ def test_no_time_constant_depends_on_the_step(path) -> None:
     # stiffer than that at the scenario's step would be a different one at the model's own
     # 2 ms, and the two steps would simulate different physics (docs/hand-model.md).
     scenario = load_scenario(path)
-    placement = ObjectPlacement(
-        scenario.object.name,
-        scenario.object.position,
-        tuple(euler_quat(scenario.object.euler)),
-        scenario.object.support,
-    )
-    hand_pos = np.asarray(scenario.object.position) + np.asarray(scenario.hand.offset)
-    model = build_scene(
-        None, placement, hand_pos=hand_pos, hand_quat=euler_quat(scenario.hand.euler)
-    )
+    model = _scenario_scene(scenario)
     least = 2.0 * max(scenario.physics.timestep_s or 0.0, model.opt.timestep)
     # Positive solref entries are time constants (negative ones: direct stiffness, damping).
     for label, solref in (("geom", model.geom_solref), ("equality", model.eq_solref)):
