@@ -9,7 +9,7 @@ import pytest
 from glovesim.paths import SCENARIOS_DIR
 from glovesim.sim.hand import HAND_XML, OBJECTS, SCENE_XML, ObjectPlacement, build_scene
 from glovesim.sim.runner import euler_quat
-from glovesim.sim.scenario import Scenario, load_scenario
+from glovesim.sim.scenario import TIMESTEP_RANGE_S, Scenario, load_scenario
 
 SCENARIO_FILES = sorted(SCENARIOS_DIR.glob("*.toml"))
 
@@ -92,11 +92,11 @@ def test_random_controls_with_object_in_reach_stay_finite() -> None:
 )
 def test_no_time_constant_depends_on_the_step(path) -> None:
     # MuJoCo raises a solref time constant below two steps to two steps: a contact or weld
-    # stiffer than that at the scenario's step would be a different one at the model's own
-    # 2 ms, and the two steps would simulate different physics (docs/hand-model.md).
-    scenario = load_scenario(path)
-    model = _scenario_scene(scenario)
-    least = 2.0 * max(scenario.physics.timestep_s or 0.0, model.opt.timestep)
+    # stiffer than that at the longest step a scenario may take would be a different one at
+    # the model's own 2 ms, and the two steps would simulate different physics
+    # (docs/hand-model.md).
+    model = _scenario_scene(load_scenario(path))
+    least = 2.0 * TIMESTEP_RANGE_S[1]
     # Positive solref entries are time constants (negative ones: direct stiffness, damping).
     for label, solref in (("geom", model.geom_solref), ("equality", model.eq_solref)):
         constants = solref[:, 0][solref[:, 0] > 0]
