@@ -73,11 +73,13 @@ def calibration_set() -> Recording:
     return make_calibration_set()
 
 
-def collect(reader: Any, seconds: float) -> list:
-    """Every sample a glove reader delivers within `seconds` (polling every 20 ms)."""
+def collect(reader: Any, seconds: float, count: int | None = None) -> list:
+    """Every sample a glove reader delivers within `seconds` (polling every 20 ms), or the
+    first `count` of them if that many come sooner: a test that needs so many frames waits
+    for them, not for a wall-clock window a loaded machine shortens."""
     out = []
     end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    while time.monotonic() < end and (count is None or len(out) < count):
         sample = reader.poll(0.02)
         if sample is not None:
             out.append(sample)

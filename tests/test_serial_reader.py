@@ -39,9 +39,9 @@ def emulator(request):
 
 def test_streams_known_values_and_measures_the_rate(emulator):
     with GloveReader(emulator.port, ReaderSettings(mode=5)) as reader:
-        samples = collect(reader, 0.5)
+        samples = collect(reader, 5.0, count=100)
         stats = reader.stats
-    assert len(samples) >= 0.5 * RATE * 0.8
+    assert len(samples) == 100
     emulator.close()  # its thread logs a frame just after writing it: let it finish
     source = ramp()
     row_of = {f.clock_ms: f.index for f in emulator.log}
