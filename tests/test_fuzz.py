@@ -525,13 +525,17 @@ def test_bad_scenario_files(name, world, tmp_path, capsys, monkeypatch):
     run_in_process(case, folder, capsys, monkeypatch)
 
 
-def test_a_far_subject_is_drawn_on_its_own():
+def test_a_far_subject_is_drawn_on_its_own(monkeypatch):
+    import glovesim.subjects
     from glovesim.sources import subject_for
     from glovesim.subjects import make_subjects
 
-    start = time.perf_counter()
-    far = subject_for("s999999", 0)
-    assert time.perf_counter() - start < 0.5
+    def draw_all(*args, **kwargs):
+        raise AssertionError("subject_for drew every subject before the one asked for")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(glovesim.subjects, "make_subjects", draw_all)
+        far = subject_for("s999999", 0)
     assert far.name == "s999999"
     assert subject_for("s12", 3) == make_subjects(12, 3)[11]  # the same data as before
 
