@@ -181,6 +181,15 @@
       <geom name="thenar" class="palm" type="capsule"
           fromto="0.020 0.022 -0.006 0.052 0.030 -0.008" size="0.013"/>
       <!--
+        The hypothenar eminence: the ulnar heel of the palm stands about 5 mm proud of its
+        hollow, as the thenar (9 mm) does on the radial side. The fingers curling round a can
+        push it along the palm toward the wrist; with only the thenar in its way the can slid
+        past the ulnar heel or turned about the thenar (docs/hand-model.md). mass 0: a shape,
+        not more tissue; the palm box's volume already carries the palm's mass.
+      -->
+      <geom name="hypothenar" class="palm" type="capsule"
+          fromto="0.012 -0.027 -0.006 0.040 -0.029 -0.006" size="0.011" mass="0"/>
+      <!--
         The thumb. Its carpometacarpal joint sits near the wrist on the radial side; CMC
         flexion turns the metacarpal across the palm about an axis tilted from the palm normal
         and palmar abduction lifts it out of the palm plane about an axis that turns with it.
