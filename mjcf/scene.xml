@@ -37,7 +37,16 @@
     <light name="key" pos="0.3 -0.4 1.8" dir="0.1 0.3 -1" directional="true" castshadow="true"/>
     <geom name="floor" type="plane" size="2 2 0.05" material="floor"/>
     <body name="table" pos="0.45 0 0">
-      <geom name="table_top" class="furniture" size="0.4 0.5 0.015" pos="0 0 0.705"/>
+      <!--
+        The board is drawn; its top face collides as a plane. MuJoCo's plane-cylinder collider
+        puts a standing can on three points of its rim; against a box the general convex
+        collider gives it one point, which wandered over the can's base while it stood
+        untouched, the can rocking a few tenths of a degree (docs/hand-model.md).
+      -->
+      <geom name="table_board" class="furniture" size="0.4 0.5 0.015" pos="0 0 0.705"
+          contype="0" conaffinity="0"/>
+      <geom name="table_top" class="furniture" type="plane" size="0.4 0.5 0.01" pos="0 0 0.72"
+          rgba="0 0 0 0"/>
       <geom name="table_leg_1" class="furniture" size="0.02 0.02 0.345" pos="0.36 0.46 0.345"
           contype="0" conaffinity="0"/>
       <geom name="table_leg_2" class="furniture" size="0.02 0.02 0.345" pos="-0.36 0.46 0.345"

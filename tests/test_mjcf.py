@@ -102,3 +102,30 @@ def test_no_time_constant_depends_on_the_step(path) -> None:
         constants = solref[:, 0][solref[:, 0] > 0]
         assert constants.size
         assert constants.min() >= least - 1e-12, f"{label} solref {constants.min()} < {least}"
+
+
+def test_a_standing_can_rests_on_its_rim() -> None:
+    # The table's top collides as a plane: a can standing on it touches it at several points
+    # spread over its rim (against a box it got one point, and rocked where it stood).
+    scenario = load_scenario(SCENARIOS_DIR / "power.toml")
+    model = _scenario_scene(scenario, raise_hand_m=0.15)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    table, can = model.geom("table_top").id, model.body("object").id
+    for _ in range(200):
+        mujoco.mj_step(model, data)
+    points = [
+        data.contact[i].pos - data.xpos[can]
+        for i in range(data.ncon)
+        if table in (data.contact[i].geom1, data.contact[i].geom2)
+    ]
+    assert len(points) >= 3
+    radial = [np.hypot(p[0], p[1]) for p in points]
+    assert min(radial) > 0.02  # on the rim (26.5 mm), not near the axis
+    base = np.array(points)[:, :2]
+    # The points surround the can's axis: no half-plane through it holds them all.
+    angles = np.sort(np.arctan2(base[:, 1], base[:, 0]))
+    gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
+    assert gaps.max() < np.pi
+    tilt = np.degrees(np.arccos(np.clip(data.xmat[can].reshape(3, 3)[2, 2], -1.0, 1.0)))
+    assert tilt < 0.05
